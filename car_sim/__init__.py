@@ -1,0 +1,1 @@
+"""The world: vehicle models and their integration (pure), the simulator node, recording and replay."""

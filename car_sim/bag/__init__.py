@@ -1,0 +1,1 @@
+"""Recording to rosbag2-compatible MCAP, reading, recovery and replay."""

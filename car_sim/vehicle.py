@@ -1,0 +1,222 @@
+"""The simulated car: a kinematic model plus actuator and sensing non-idealities (pure, no ROS).
+
+Every option is off by default so the chapter's simulations reproduce exactly; ``REALISTIC``
+switches them all on at plausible values for a small car-like robot.
+"""
+from __future__ import annotations
+
+import math
+import random
+from collections import deque
+from dataclasses import dataclass, field, replace
+
+from car_sim.integrate import State, integrate, rk4_step
+from car_sim.models import get_model
+
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class ActuatorOptions:
+    """Actuator non-idealities; defaults are ideal (the chapter's kinematic model)."""
+
+    steering_angle_limit: float = INF   # |phi| bound, rad
+    steering_rate_limit: float = INF    # |phi'| bound, rad/s
+    speed_limit: float = INF            # |v1| bound, m/s
+    steering_time_constant: float = 0.0  # first-order steering lag, s (0: ideal)
+    command_delay: float = 0.0          # transport delay of drive commands, s
+
+
+@dataclass(frozen=True)
+class NoiseOptions:
+    """Seeded Gaussian odometry noise; defaults are noise-free."""
+
+    position_std: float = 0.0  # m
+    heading_std: float = 0.0   # rad
+    steering_std: float = 0.0  # rad
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """What the simulated car is. SI units."""
+
+    wheelbase: float = 1.0          # l, m
+    model: str = "rear_drive"       # rear_drive | front_drive | unicycle
+    wheel_radius: float = 0.3       # rear wheel radius for joint_states, m
+    substeps: int = 4               # RK4 substeps per control period
+    actuators: ActuatorOptions = field(default_factory=ActuatorOptions)
+    noise: NoiseOptions = field(default_factory=NoiseOptions)
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first invalid field and its valid range."""
+        checks = [
+            ("wheelbase", self.wheelbase, self.wheelbase > 0 and math.isfinite(self.wheelbase), "> 0 m"),
+            ("wheel_radius", self.wheel_radius, self.wheel_radius > 0 and math.isfinite(self.wheel_radius), "> 0 m"),
+            ("substeps", self.substeps, isinstance(self.substeps, int) and 1 <= self.substeps <= 1000, "1..1000"),
+            ("steering_angle_limit", self.actuators.steering_angle_limit,
+             0 < self.actuators.steering_angle_limit <= INF and (
+                 self.actuators.steering_angle_limit < math.pi / 2 or self.actuators.steering_angle_limit == INF),
+             "(0, pi/2) rad or inf"),
+            ("steering_rate_limit", self.actuators.steering_rate_limit, self.actuators.steering_rate_limit > 0, "> 0 rad/s or inf"),
+            ("speed_limit", self.actuators.speed_limit, self.actuators.speed_limit > 0, "> 0 m/s or inf"),
+            ("steering_time_constant", self.actuators.steering_time_constant,
+             0 <= self.actuators.steering_time_constant < INF, "[0, inf) s"),
+            ("command_delay", self.actuators.command_delay, 0 <= self.actuators.command_delay < INF, "[0, inf) s"),
+            ("position_std", self.noise.position_std, 0 <= self.noise.position_std < INF, "[0, inf) m"),
+            ("heading_std", self.noise.heading_std, 0 <= self.noise.heading_std < INF, "[0, inf) rad"),
+            ("steering_std", self.noise.steering_std, 0 <= self.noise.steering_std < INF, "[0, inf) rad"),
+        ]
+        for name, value, ok, valid in checks:
+            if not ok:
+                raise ValueError(f"{name} must be {valid}, got {value!r}")
+        get_model(self.model)
+
+
+REALISTIC_ACTUATORS = ActuatorOptions(steering_angle_limit=0.6, steering_rate_limit=1.5, speed_limit=2.0,
+                                      steering_time_constant=0.05, command_delay=0.02)
+REALISTIC_NOISE = NoiseOptions(position_std=0.005, heading_std=0.002, steering_std=0.002, seed=1)
+
+
+def realistic(config: VehicleConfig) -> VehicleConfig:
+    """``config`` with every non-ideality on (the "realistic" profile)."""
+    return replace(config, actuators=REALISTIC_ACTUATORS, noise=REALISTIC_NOISE)
+
+
+@dataclass(frozen=True)
+class DriveCommand:
+    """A drive command in the chapter's inputs: ``drive_velocity`` v1 (m/s) and either
+    ``steering_rate`` v2 (rad/s) or a ``steering_angle`` set-point (rad)."""
+
+    drive_velocity: float
+    steering_rate: float = 0.0
+    steering_angle: float | None = None
+
+    def is_finite(self) -> bool:
+        values = [self.drive_velocity, self.steering_rate]
+        if self.steering_angle is not None:
+            values.append(self.steering_angle)
+        return all(math.isfinite(v) for v in values)
+
+
+STOP = DriveCommand(0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the sensors report: noisy pose and steering, exact rates and wheel angle."""
+
+    x: float
+    y: float
+    theta: float
+    phi: float
+    drive_velocity: float   # v1 applied, m/s
+    steering_rate: float    # phi' applied, rad/s
+    yaw_rate: float         # theta', rad/s
+    rear_wheel_angle: float  # rad
+
+
+class Vehicle:
+    """A car that integrates held commands over control periods (zero-order hold).
+
+    ``step(command, period)`` applies the actuator chain (delay, speed/rate/angle limits, steering
+    lag) and integrates the model with RK4 substeps (or the exact arc when the steering is still).
+    """
+
+    def __init__(self, config: VehicleConfig, initial_state: State):
+        config.validate()
+        if len(initial_state) != 4 or not all(math.isfinite(v) for v in initial_state):
+            raise ValueError(f"initial_state must be 4 finite numbers [x, y, theta, phi], got {initial_state!r}")
+        self.config = config
+        self._f = get_model(config.model)
+        self.reset(initial_state)
+
+    def reset(self, state: State) -> None:
+        self.state: State = tuple(float(v) for v in state)  # type: ignore[assignment]
+        self.steering_setpoint = self.state[3]  # integrated steering command (lag model), rad
+        self.rear_wheel_angle = 0.0
+        self.applied = STOP
+        self.applied_steering_rate = 0.0
+        self._delay_line: deque[DriveCommand] = deque()
+        self._rng = random.Random(self.config.noise.seed)
+
+    # -- actuator chain ---------------------------------------------------------------------
+    def _delayed(self, command: DriveCommand, period: float) -> DriveCommand:
+        delay_steps = int(round(self.config.actuators.command_delay / period))
+        if delay_steps == 0:
+            return command
+        self._delay_line.append(command)
+        if len(self._delay_line) <= delay_steps:
+            return STOP
+        return self._delay_line.popleft()
+
+    def _steering_rate(self, command: DriveCommand, phi: float, period: float) -> float:
+        """The steering rate the actuator produces this period (before the angle limit)."""
+        act = self.config.actuators
+        if command.steering_angle is not None:
+            self.steering_setpoint = command.steering_angle
+        else:
+            self.steering_setpoint += command.steering_rate * period
+        if act.steering_time_constant > 0:
+            rate = (self.steering_setpoint - phi) / act.steering_time_constant
+        elif command.steering_angle is not None:
+            rate = (command.steering_angle - phi) / period
+        else:
+            rate = command.steering_rate
+        return max(-act.steering_rate_limit, min(act.steering_rate_limit, rate))
+
+    def step(self, command: DriveCommand, period: float) -> State:
+        """Advance by ``period`` (s) under ``command``; returns the new state."""
+        act = self.config.actuators
+        command = self._delayed(command, period)
+        v1 = max(-act.speed_limit, min(act.speed_limit, command.drive_velocity))
+        wheelbase = self.config.wheelbase
+        lagged = act.steering_time_constant > 0
+        if not lagged:
+            v2 = self._steering_rate(command, self.state[3], period)
+            v2 = self._respect_angle_limit(self.state[3], v2)
+            q = integrate(self._f, self.state, v1, v2, wheelbase, period, self.config.substeps)
+        else:
+            # The lag couples phi' to phi: recompute the rate on every substep.
+            h = period / self.config.substeps
+            q = self.state
+            target_rate = command.steering_rate
+            for i in range(self.config.substeps):
+                sub = command if command.steering_angle is not None else DriveCommand(v1, target_rate)
+                v2 = self._steering_rate(sub, q[3], h)
+                v2 = self._respect_angle_limit(q[3], v2)
+                q = rk4_step(self._f, q, v1, v2, wheelbase, h)
+            v2 = (q[3] - self.state[3]) / period
+        lim = act.steering_angle_limit
+        if abs(q[3]) > lim:
+            q = (q[0], q[1], q[2], math.copysign(lim, q[3]))
+        self.applied = DriveCommand(v1, v2)
+        self.applied_steering_rate = v2
+        self.rear_wheel_angle += v1 * period / self.config.wheel_radius
+        self.state = q
+        return q
+
+    def _respect_angle_limit(self, phi: float, rate: float) -> float:
+        lim = self.config.actuators.steering_angle_limit
+        if (phi >= lim and rate > 0) or (phi <= -lim and rate < 0):
+            return 0.0
+        return rate
+
+    # -- sensing ----------------------------------------------------------------------------
+    def measure(self) -> Measurement:
+        """The sensed state: pose and steering with the configured seeded Gaussian noise."""
+        x, y, th, ph = self.state
+        n = self.config.noise
+        if n.position_std > 0:
+            x += self._rng.gauss(0.0, n.position_std)
+            y += self._rng.gauss(0.0, n.position_std)
+        if n.heading_std > 0:
+            th += self._rng.gauss(0.0, n.heading_std)
+        if n.steering_std > 0:
+            ph += self._rng.gauss(0.0, n.steering_std)
+        v1 = self.applied.drive_velocity
+        if self.config.model == "front_drive":
+            yaw_rate = math.sin(self.state[3]) / self.config.wheelbase * v1
+        else:
+            yaw_rate = math.tan(self.state[3]) / self.config.wheelbase * v1
+        return Measurement(x, y, th, ph, v1, self.applied_steering_rate, yaw_rate, self.rear_wheel_angle)

@@ -1,0 +1,39 @@
+"""``car list``: the registered strategies with their gains, and the scenario files."""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+from car_control.strategies import strategy_class, strategy_names
+from car_control.strategies.base import describe_range
+from car_tools.scenario import find_scenario, scenario_names
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("what", nargs="?", choices=("all", "strategies", "scenarios"), default="all")
+    parser.add_argument("-v", "--verbose", action="store_true", help="show every gain with its range")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.what in ("all", "strategies"):
+        print("strategies:")
+        for name in strategy_names():
+            try:
+                cls = strategy_class(name)
+            except Exception as exc:  # noqa: BLE001 - list what is broken rather than crash
+                print(f"  {name:34s} (unavailable: {exc})")
+                continue
+            doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
+            print(f"  {name:34s} {doc}")
+            if args.verbose:
+                for f in dataclasses.fields(cls.Gains):
+                    print(f"      {name}.{f.name} = {f.default!r}  ({describe_range(f.metadata)}) "
+                          f"{f.metadata.get('doc', '')}")
+    if args.what in ("all", "scenarios"):
+        import yaml
+        print("scenarios:")
+        for name in scenario_names():
+            with open(find_scenario(name), encoding="utf-8") as fh:
+                desc = (yaml.safe_load(fh) or {}).get("description", "")
+            print(f"  {name:34s} {desc}")
+    return 0
