@@ -158,7 +158,9 @@ class Vehicle:
         else:
             self.steering_setpoint += command.steering_rate * period
         if act.steering_time_constant > 0:
-            rate = (self.steering_setpoint - phi) / act.steering_time_constant
+            # Exact first-order response over ``period`` to a held set-point, as a held rate.
+            tau = act.steering_time_constant
+            rate = (self.steering_setpoint - phi) * -math.expm1(-period / tau) / period
         elif command.steering_angle is not None:
             rate = (command.steering_angle - phi) / period
         else:

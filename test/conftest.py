@@ -37,3 +37,47 @@ def processes(ros_env, tmp_path):
         yield group
     finally:
         group.stop_all()
+
+
+class RosClient:
+    """An rclpy node in the test process, in its own context (no global rclpy state)."""
+
+    def __init__(self, name: str = "test_client"):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, timeout: float) -> bool:
+        """Spin until ``predicate()`` is true; False if ``timeout`` (s) passed first."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return bool(predicate())
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def ros_client(ros_domain_id):
+    client = RosClient()
+    try:
+        yield client
+    finally:
+        client.close()

@@ -1,0 +1,120 @@
+"""Conversions between the simulator's topics and plain numbers (the wire contract, design.md).
+
+- ``odom`` (nav_msgs/Odometry): rear-axle midpoint in ``odom``, child ``base_link``;
+  twist.linear.x = v1, twist.angular.z = theta'.
+- ``joint_states`` (sensor_msgs/JointState): ``steering`` (position phi, velocity phi'),
+  ``rear_wheel`` (angle, rate); same stamp as ``odom``.
+- ``drive_cmd`` (sensor_msgs/JointState): names ``[drive, steering]``, velocity ``[v1, v2]``;
+  when ``position`` is non-empty its ``steering`` entry is a steering-angle set-point (rad) and the
+  steering velocity is ignored. Stamped with the time of the state it answers.
+
+Parsers never raise on bad input: they return ``None`` and a reason, so nodes can drop and count.
+Time is carried as integer nanoseconds everywhere, so stamps compare exactly.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+
+from car_sim.frames import quaternion_to_yaw, yaw_to_quaternion
+from car_sim.vehicle import DriveCommand, Measurement
+
+DRIVE = "drive"
+STEERING = "steering"
+REAR_WHEEL = "rear_wheel"
+
+
+def ns_to_time(ns: int) -> Time:
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def time_to_ns(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def make_odom(stamp_ns: int, m: Measurement, frame_id: str = "odom", child_frame_id: str = "base_link",
+              msg: Odometry | None = None) -> Odometry:
+    """The odometry message of ``m``; pass ``msg`` to refill a message instead of allocating one."""
+    if msg is None:
+        msg = Odometry()
+        msg.header.frame_id = frame_id
+        msg.child_frame_id = child_frame_id
+    msg.header.stamp.sec = int(stamp_ns // 1_000_000_000)
+    msg.header.stamp.nanosec = int(stamp_ns % 1_000_000_000)
+    p = msg.pose.pose
+    p.position.x, p.position.y = float(m.x), float(m.y)
+    qx, qy, qz, qw = yaw_to_quaternion(m.theta)
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = qx, qy, qz, qw
+    msg.twist.twist.linear.x = float(m.drive_velocity)
+    msg.twist.twist.angular.z = float(m.yaw_rate)
+    return msg
+
+
+def make_joint_states(stamp_ns: int, m: Measurement, drive_velocity_to_wheel_rate: float) -> JointState:
+    msg = JointState()
+    msg.header.stamp = ns_to_time(stamp_ns)
+    msg.name = [STEERING, REAR_WHEEL]
+    msg.position = [float(m.phi), float(m.rear_wheel_angle)]
+    msg.velocity = [float(m.steering_rate), float(m.drive_velocity * drive_velocity_to_wheel_rate)]
+    return msg
+
+
+def make_drive_cmd(stamp_ns: int, drive_velocity: float, steering_rate: float,
+                   steering_angle: float | None = None) -> JointState:
+    msg = JointState()
+    msg.header.stamp = ns_to_time(stamp_ns)
+    msg.name = [DRIVE, STEERING]
+    msg.velocity = [float(drive_velocity), float(steering_rate)]
+    if steering_angle is not None:
+        msg.position = [0.0, float(steering_angle)]
+    return msg
+
+
+def _index(names: Sequence[str], name: str) -> int | None:
+    try:
+        return list(names).index(name)
+    except ValueError:
+        return None
+
+
+def parse_drive_cmd(msg: JointState) -> tuple[DriveCommand | None, str]:
+    """``(command, "")`` or ``(None, reason)`` for a malformed or non-finite message."""
+    names = list(msg.name)
+    i_drive, i_steer = _index(names, DRIVE), _index(names, STEERING)
+    if i_drive is None or i_steer is None:
+        return None, f"names must include {DRIVE!r} and {STEERING!r}, got {names}"
+    velocity, position = list(msg.velocity), list(msg.position)
+    if len(velocity) != len(names):
+        return None, f"velocity has {len(velocity)} entries for {len(names)} names"
+    if position and len(position) != len(names):
+        return None, f"position has {len(position)} entries for {len(names)} names"
+    v1, v2 = float(velocity[i_drive]), float(velocity[i_steer])
+    angle = float(position[i_steer]) if position else None
+    values = [v1, v2] if angle is None else [v1, angle]
+    if not all(math.isfinite(v) for v in values):
+        return None, "non-finite value"
+    if angle is not None:
+        return DriveCommand(v1, 0.0, angle), ""
+    return DriveCommand(v1, v2), ""
+
+
+def parse_state(odom: Odometry, joint_states: JointState) -> tuple[tuple[float, float, float, float] | None, str]:
+    """The measured state ``(x, y, theta, phi)`` from a matching odom/joint_states pair."""
+    p = odom.pose.pose
+    q = p.orientation
+    values = [p.position.x, p.position.y, q.x, q.y, q.z, q.w]
+    if not all(math.isfinite(v) for v in values):
+        return None, "non-finite odometry"
+    if q.x == q.y == q.z == q.w == 0.0:
+        return None, "zero quaternion"
+    i = _index(joint_states.name, STEERING)
+    if i is None or i >= len(joint_states.position):
+        return None, f"joint_states has no {STEERING!r} position"
+    phi = float(joint_states.position[i])
+    if not math.isfinite(phi):
+        return None, "non-finite steering angle"
+    return (float(p.position.x), float(p.position.y), quaternion_to_yaw(q.x, q.y, q.z, q.w), phi), ""

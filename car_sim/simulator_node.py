@@ -1,0 +1,305 @@
+"""Kinematic simulator node (executable ``simulator``): a thin ROS shell around
+:class:`car_sim.stepper.SimulatorCore`.
+
+Publishes ``odom``, ``joint_states``, ``/clock`` and ``/diagnostics``; subscribes ``drive_cmd``
+(the chapter's inputs), ``cmd_vel`` (yaw-rate convention, turned into a steering set-point
+atan(l * yaw_rate / v1) through the steering actuator model) and ``initialpose``.
+
+Modes (design.md, "Time and stepping"):
+- ``lockstep``: publish the state at t_k, wait for the drive_cmd stamped t_k, integrate to t_k+1.
+  While waiting, the state is re-published every ``republish_period`` wall seconds, so a
+  controller that joins late never deadlocks the loop.
+- ``realtime``: a wall-clock timer steps every ``control_period / real_time_factor`` seconds
+  with the latest command; a command older than ``cmd_timeout`` (sim time) stops the car.
+
+With ``duration`` > 0 the node exits (code 0) once the state at ``duration`` has been published
+(and, in lockstep, answered). Invalid parameters are refused at start-up with a message naming
+the parameter and its valid range (exit code 2).
+
+Example::
+
+    simulator --ros-args -p wheelbase:=1.0 -p "initial_state:=[0.0, 0.0, 0.0, 0.4]" -p mode:=realtime
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from nav_msgs.msg import Odometry
+
+from car_sim.fast_wait import SubscriptionPoller
+from car_sim.frames import quaternion_to_yaw
+from car_sim.models import MODELS
+from car_sim.node_params import Param, declare, finite_list, non_negative, one_of, positive, refuse_read_only
+from car_sim.ros_messages import make_joint_states, make_odom, ns_to_time, parse_drive_cmd, time_to_ns
+from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore
+from car_sim.vehicle import (ActuatorOptions, DriveCommand, NoiseOptions, Vehicle, VehicleConfig,
+                             REALISTIC_ACTUATORS, REALISTIC_NOISE)
+
+INF = math.inf
+
+
+def _limit(x) -> bool:
+    return isinstance(x, (int, float)) and (x == 0 or (math.isfinite(x) and x > 0))
+
+
+PARAMETERS = [
+    Param("wheelbase", 1.0, "Distance l between rear and front axle, m.", "> 0 m", positive),
+    Param("initial_state", [0.0, 0.0, 0.0, 0.0], "Start [x m, y m, theta rad, phi rad] of the rear-axle midpoint.",
+          "4 finite numbers", finite_list(4)),
+    Param("model", "rear_drive", "Kinematic model.", "one of " + ", ".join(MODELS), one_of(*MODELS)),
+    Param("mode", LOCKSTEP, "Stepping: lockstep (deterministic) or realtime (wall clock).",
+          "one of " + ", ".join(MODES), one_of(*MODES)),
+    Param("control_period", 0.001, "Control period: one state published per period, s.", "in [1e-5, 1] s",
+          lambda x: isinstance(x, float) and 1e-5 <= x <= 1),
+    Param("substeps", 4, "RK4 integration substeps per control period.", "an integer in 1..1000",
+          lambda x: isinstance(x, int) and 1 <= x <= 1000),
+    Param("cmd_timeout", 0.5, "A command older than this (sim time) stops the car (realtime), s.", "> 0 s", positive),
+    Param("duration", 0.0, "Exit after this much sim time, s (0: run until stopped).", ">= 0 s", non_negative),
+    Param("real_time_factor", 1.0, "Realtime mode: sim seconds per wall second.", "in (0, 100]",
+          lambda x: isinstance(x, float) and 0 < x <= 100),
+    Param("republish_period", 0.2, "Lockstep: re-publish the state while waiting for a command, wall s.",
+          "> 0 s", positive),
+    Param("wait_for_subscribers", 0, "Lockstep: wait until odom has this many subscribers before t=0.",
+          "an integer >= 0", lambda x: isinstance(x, int) and x >= 0),
+    Param("wheel_radius", 0.3, "Rear wheel radius, for joint_states, m.", "> 0 m", positive),
+    Param("profile", "ideal", "Actuator and sensing profile: ideal (the chapter) or realistic (all on).",
+          "ideal or realistic", one_of("ideal", "realistic")),
+    Param("steering_angle_limit", 0.0, "|phi| limit, rad (0: profile default, ideal = none).",
+          "0 or in (0, pi/2) rad", lambda x: _limit(x) and x < math.pi / 2),
+    Param("steering_rate_limit", 0.0, "|phi'| limit, rad/s (0: profile default).", ">= 0", _limit),
+    Param("speed_limit", 0.0, "|v1| limit, m/s (0: profile default).", ">= 0", _limit),
+    Param("steering_time_constant", -1.0, "First-order steering lag, s (-1: profile default, 0: none).",
+          "-1 or >= 0 s", lambda x: x == -1 or non_negative(x)),
+    Param("command_delay", -1.0, "Drive command transport delay, s (-1: profile default, 0: none).",
+          "-1 or >= 0 s", lambda x: x == -1 or non_negative(x)),
+    Param("position_noise_std", -1.0, "Odometry position noise std, m (-1: profile default).",
+          "-1 or >= 0", lambda x: x == -1 or non_negative(x)),
+    Param("heading_noise_std", -1.0, "Odometry heading noise std, rad (-1: profile default).",
+          "-1 or >= 0", lambda x: x == -1 or non_negative(x)),
+    Param("steering_noise_std", -1.0, "Steering angle noise std, rad (-1: profile default).",
+          "-1 or >= 0", lambda x: x == -1 or non_negative(x)),
+    Param("noise_seed", 1, "Seed of the odometry noise.", "an integer", lambda x: isinstance(x, int)),
+    Param("odom_frame", "odom", "Frame of the odometry pose.", "non-empty", lambda x: bool(x)),
+    Param("base_frame", "base_link", "Child frame of the odometry.", "non-empty", lambda x: bool(x)),
+]
+
+
+def vehicle_config(p: dict) -> VehicleConfig:
+    """The VehicleConfig a parameter set describes (profile defaults, then explicit overrides)."""
+    realistic = p["profile"] == "realistic"
+    base_act = REALISTIC_ACTUATORS if realistic else ActuatorOptions()
+    base_noise = REALISTIC_NOISE if realistic else NoiseOptions()
+
+    def pick(value, default, unset):
+        return default if value == unset else value
+
+    act = ActuatorOptions(
+        steering_angle_limit=pick(p["steering_angle_limit"], base_act.steering_angle_limit, 0.0),
+        steering_rate_limit=pick(p["steering_rate_limit"], base_act.steering_rate_limit, 0.0),
+        speed_limit=pick(p["speed_limit"], base_act.speed_limit, 0.0),
+        steering_time_constant=pick(p["steering_time_constant"], base_act.steering_time_constant, -1.0),
+        command_delay=pick(p["command_delay"], base_act.command_delay, -1.0))
+    noise = NoiseOptions(
+        position_std=pick(p["position_noise_std"], base_noise.position_std, -1.0),
+        heading_std=pick(p["heading_noise_std"], base_noise.heading_std, -1.0),
+        steering_std=pick(p["steering_noise_std"], base_noise.steering_std, -1.0),
+        seed=p["noise_seed"])
+    return VehicleConfig(wheelbase=p["wheelbase"], model=p["model"], wheel_radius=p["wheel_radius"],
+                         substeps=p["substeps"], actuators=act, noise=noise)
+
+
+class SimulatorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("simulator")
+        self.p = declare(self, PARAMETERS)
+        self.add_on_set_parameters_callback(refuse_read_only(PARAMETERS))
+        config = vehicle_config(self.p)
+        self.core = SimulatorCore(Vehicle(config, tuple(self.p["initial_state"])),
+                                  int(round(self.p["control_period"] * 1e9)), self.p["mode"],
+                                  int(round(self.p["cmd_timeout"] * 1e9)))
+        self.end_ns = int(round(self.p["duration"] * 1e9))
+        self.wheel_rate_per_speed = 1.0 / config.wheel_radius
+        self.finished = False
+
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        self.odom_pub = self.create_publisher(Odometry, "odom", reliable)
+        self.joint_pub = self.create_publisher(JointState, "joint_states", reliable)
+        self.clock_pub = self.create_publisher(Clock, "/clock", reliable)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.drive_sub = self.create_subscription(JointState, "drive_cmd", self.on_drive_cmd, reliable)
+        self.create_subscription(TwistStamped, "cmd_vel", self.on_cmd_vel, 10)
+        self.create_subscription(PoseWithCovarianceStamped, "initialpose", self.on_initial_pose, 10)
+        self.create_timer(1.0, self.publish_diagnostics)
+
+        self._last_publish_wall = 0.0
+        self._odom: Odometry | None = None
+        self._started = False
+        if self.p["mode"] == REALTIME:
+            self.create_timer(self.core.period / self.p["real_time_factor"], self.on_realtime_tick)
+            self._started = True
+            self.publish_state()
+        else:
+            self.create_timer(self.p["republish_period"], self.on_republish)
+        self.get_logger().info(
+            f"simulator: {config.model}, l={config.wheelbase} m, mode={self.p['mode']}, "
+            f"period={self.core.period} s, profile={self.p['profile']}")
+
+    # -- publishing ----------------------------------------------------------------------------
+    def publish_state(self) -> None:
+        t = self.core.time_ns
+        m = self.core.measure()
+        stamp = ns_to_time(t)
+        self.clock_pub.publish(Clock(clock=stamp))
+        self._odom = make_odom(t, m, self.p["odom_frame"], self.p["base_frame"], self._odom)
+        self.odom_pub.publish(self._odom)
+        self.joint_pub.publish(make_joint_states(t, m, self.wheel_rate_per_speed))
+        self._last_publish_wall = time.monotonic()
+
+    def publish_diagnostics(self) -> None:
+        c = self.core
+        status = DiagnosticStatus(name="simulator", hardware_id="car_like_robot")
+        status.level = DiagnosticStatus.WARN if (c.dropped or c.watchdog.stopped) else DiagnosticStatus.OK
+        status.message = "watchdog stopped the car" if c.watchdog.stopped else (
+            "finished" if self.finished else "running")
+        values = {"mode": c.mode, "sim_time": f"{c.time_ns * 1e-9:.9f}", "steps": str(c.steps),
+                  "accepted_commands": str(c.accepted), "dropped_commands": str(sum(c.dropped.values())),
+                  "watchdog_trips": str(c.watchdog.trips)}
+        values.update({f"dropped_{k}": str(v) for k, v in sorted(c.dropped.items())})
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = ns_to_time(c.time_ns)
+        self.diag_pub.publish(msg)
+
+    # -- lockstep ---------------------------------------------------------------------------------
+    def on_republish(self) -> None:
+        if self.finished:
+            return
+        if not self._started:
+            if self.odom_pub.get_subscription_count() < self.p["wait_for_subscribers"]:
+                return
+            self._started = True
+            self.publish_state()
+            return
+        if self.core.awaiting_command and time.monotonic() - self._last_publish_wall >= self.p["republish_period"]:
+            self.publish_state()
+
+    def _after_command(self) -> None:
+        if self.end_ns and self.core.time_ns >= self.end_ns:
+            self.finish()
+            return
+        self.core.advance()
+        self.publish_state()
+
+    # -- realtime -------------------------------------------------------------------------------
+    def on_realtime_tick(self) -> None:
+        if self.finished:
+            return
+        if self.end_ns and self.core.time_ns >= self.end_ns:
+            self.finish()
+            return
+        self.core.advance()
+        self.publish_state()
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def on_drive_cmd(self, msg: JointState) -> None:
+        command, reason = parse_drive_cmd(msg)
+        if command is None:
+            self.core.drop("malformed" if reason != "non-finite value" else "non_finite")
+            return
+        self._submit(command, time_to_ns(msg.header.stamp))
+
+    def _submit(self, command: DriveCommand, stamp_ns: int) -> None:
+        if self.finished or not self._started:
+            self.core.drop("not_running")
+            return
+        accepted = self.core.submit(command, stamp_ns)
+        if accepted and self.core.mode == LOCKSTEP:
+            self._after_command()
+
+    def on_cmd_vel(self, msg: TwistStamped) -> None:
+        v1, yaw_rate = msg.twist.linear.x, msg.twist.angular.z
+        if not (math.isfinite(v1) and math.isfinite(yaw_rate)):
+            self.core.drop("non_finite")
+            return
+        if abs(v1) > 1e-6:
+            angle = math.atan(self.core.vehicle.config.wheelbase * yaw_rate / v1)
+        else:
+            angle = self.core.vehicle.steering_setpoint  # cannot turn on the spot: hold the steering
+        lim = self.core.vehicle.config.actuators.steering_angle_limit
+        angle = max(-lim, min(lim, angle))
+        stamp = time_to_ns(msg.header.stamp)
+        self._submit(DriveCommand(v1, 0.0, angle), stamp if self.core.mode == LOCKSTEP else self.core.time_ns)
+
+    def on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
+        p = msg.pose.pose
+        q = p.orientation
+        values = [p.position.x, p.position.y, q.x, q.y, q.z, q.w]
+        if not all(math.isfinite(v) for v in values) or (q.x == q.y == q.z == q.w == 0.0):
+            self.core.drop("malformed_initialpose")
+            return
+        self.core.reset((p.position.x, p.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w), 0.0))
+        self.get_logger().info(f"initialpose: reset to x={p.position.x:.3f} y={p.position.y:.3f}")
+        self.publish_state()
+
+    def finish(self) -> None:
+        self.finished = True
+        self.publish_diagnostics()
+        self.get_logger().info(f"finished at t={self.core.time_ns * 1e-9:.6f} s after {self.core.steps} steps")
+
+
+def main(argv: list[str] | None = None) -> int:
+    if argv is None:
+        argv = sys.argv
+    if "--help" in argv[1:] or "-h" in argv[1:]:
+        print(__doc__)
+        print("Parameters (--ros-args -p name:=value):")
+        for p in PARAMETERS:
+            print(f"  {p.name:24s} default {p.default!r:22s} {p.description} Valid: {p.valid}.")
+        return 0
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = SimulatorNode()
+    except ValueError as exc:
+        print(f"simulator: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    poller = SubscriptionPoller(node, [node.drive_sub], executor)
+    lockstep = node.core.mode == LOCKSTEP
+    try:
+        linger_until = None
+        while rclpy.ok():
+            if lockstep and node._started and not node.finished:
+                poller.poll(0.05)  # the hot path: wait for the drive_cmd answering the state
+            else:
+                executor.spin_once(timeout_sec=0.1)
+            if node.finished:
+                # Give reliable subscribers (the recorder) a moment to take the last messages.
+                linger_until = linger_until or time.monotonic() + 0.5
+                if time.monotonic() >= linger_until:
+                    break
+    except KeyboardInterrupt:
+        pass
+    except Exception as exc:  # noqa: BLE001 - never die silently
+        print(f"simulator: error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,163 @@
+"""The simulator node at topic level: the node in its own process, the test as a ROS client."""
+import math
+import subprocess
+import sys
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from car_sim.frames import quaternion_to_yaw
+from car_sim.ros_messages import make_drive_cmd, time_to_ns
+from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_tools.processes import node_command
+
+pytestmark = pytest.mark.ros
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class OdomLog:
+    def __init__(self, client, on_pose=None):
+        self.poses: dict[int, tuple] = {}
+        self.order: list[int] = []
+        self.on_pose = on_pose
+        client.node.create_subscription(Odometry, "odom", self.on_odom, RELIABLE)
+
+    def on_odom(self, msg):
+        p = msg.pose.pose
+        stamp = time_to_ns(msg.header.stamp)
+        if stamp not in self.poses:
+            self.order.append(stamp)
+        self.poses[stamp] = (p.position.x, p.position.y,
+                             quaternion_to_yaw(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w))
+        if self.on_pose is not None:
+            self.on_pose(stamp, self.poses[stamp])
+
+
+class Diagnostics:
+    def __init__(self, client):
+        self.last: dict[str, str] = {}
+        client.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diag, 10)
+
+    def on_diag(self, msg):
+        for status in msg.status:
+            if status.name == "simulator":
+                self.last = {kv.key: kv.value for kv in status.values}
+
+
+def test_realtime_constant_steering_follows_the_circle(processes, ros_client):
+    phi = 0.4
+    radius = 1.0 / math.tan(phi)
+    processes.start_node("simulator", ["-p", "wheelbase:=1.0", "-p", f"initial_state:=[0.0, 0.0, 0.0, {phi}]",
+                                       "-p", "mode:=realtime", "-p", "control_period:=0.01"])
+    log = OdomLog(ros_client)
+    pub = ros_client.node.create_publisher(JointState, "drive_cmd", RELIABLE)
+    ros_client.node.create_timer(0.02, lambda: pub.publish(make_drive_cmd(0, 1.0, 0.0)))
+    assert ros_client.spin_until(lambda: any(p[0] > 1.0 for p in log.poses.values()), 30.0), \
+        "the car did not drive 1 m along the circle"
+    errors = [abs(math.hypot(x, y - radius) - radius) for x, y, _ in log.poses.values()]
+    assert max(errors) < 1e-4
+    assert len(log.poses) > 50
+
+
+def _lockstep_run(processes, ros_client, name, steps=60, period=0.01):
+    """Drive a lockstep simulator with a state-dependent law; returns the odometry by stamp."""
+    processes.start_node("simulator", ["-p", "mode:=lockstep", "-p", f"control_period:={period}",
+                                       "-p", "initial_state:=[0.0, 0.0, 0.1, 0.0]",
+                                       "-p", f"duration:={steps * period}"], name=name)
+    pub = ros_client.node.create_publisher(JointState, "drive_cmd", RELIABLE)
+    answered: set[int] = set()
+
+    def answer(stamp, pose):
+        if stamp in answered:
+            return
+        answered.add(stamp)
+        x, y, th = pose
+        pub.publish(make_drive_cmd(stamp, 1.0 + 0.5 * math.sin(x), -0.8 * th + 0.3 * math.cos(stamp * 1e-9)))
+
+    log = OdomLog(ros_client, answer)
+    ok = ros_client.spin_until(lambda: len(answered) > steps, 60.0)
+    processes.stop(name)
+    assert ok, f"lockstep run answered {len(answered)} of {steps + 1} states"
+    return {k: log.poses[k] for k in sorted(log.poses)}
+
+
+def test_lockstep_is_deterministic_and_matches_the_pure_model(processes, ros_env):
+    from conftest import RosClient
+    runs = []
+    for i in range(2):
+        client = RosClient(f"client{i}")
+        try:
+            runs.append(_lockstep_run(processes, client, f"sim{i}"))
+        finally:
+            client.close()
+    assert runs[0] == runs[1]  # identical numbers, bit for bit
+    # The same law integrated headless with the pure model gives the same trajectory.
+    vehicle = Vehicle(VehicleConfig(), (0.0, 0.0, 0.1, 0.0))
+    for k, stamp in enumerate(sorted(runs[0])):
+        x, y, th = runs[0][stamp]
+        assert stamp == k * 10_000_000
+        assert (x, y) == pytest.approx(vehicle.state[:2], abs=1e-12)
+        assert math.remainder(th - vehicle.state[2], 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
+        vehicle.step(DriveCommand(1.0 + 0.5 * math.sin(x), -0.8 * th + 0.3 * math.cos(stamp * 1e-9)), 0.01)
+
+
+def test_watchdog_stops_the_car_when_commands_stop(processes, ros_client):
+    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "control_period:=0.01",
+                                       "-p", "cmd_timeout:=0.2"])
+    log = OdomLog(ros_client)
+    diag = Diagnostics(ros_client)
+    pub = ros_client.node.create_publisher(JointState, "drive_cmd", RELIABLE)
+    assert ros_client.spin_until(lambda: pub.get_subscription_count() > 0 and len(log.poses) > 5, 20.0)
+    for _ in range(5):
+        pub.publish(make_drive_cmd(0, 1.0, 0.0))
+        ros_client.spin_for(0.02)
+    assert ros_client.spin_until(lambda: any(p[0] > 0.05 for p in log.poses.values()), 10.0)
+    # No more commands: after cmd_timeout of sim time the car stands still.
+    assert ros_client.spin_until(lambda: diag.last.get("watchdog_trips") == "1", 10.0)
+    ros_client.spin_for(0.3)
+    last = log.order[-1]
+    x_then = log.poses[last][0]
+    ros_client.spin_for(0.5)
+    assert log.order[-1] > last and log.poses[log.order[-1]][0] == x_then
+
+
+def test_non_finite_and_malformed_commands_are_dropped_and_counted(processes, ros_client):
+    processes.start_node("simulator", ["-p", "mode:=lockstep", "-p", "control_period:=0.01",
+                                       "-p", "republish_period:=0.1"])
+    log = OdomLog(ros_client)
+    diag = Diagnostics(ros_client)
+    pub = ros_client.node.create_publisher(JointState, "drive_cmd", RELIABLE)
+    # Joining late: the lockstep simulator keeps re-publishing its first state.
+    assert ros_client.spin_until(lambda: 0 in log.poses and pub.get_subscription_count() > 0, 20.0)
+    pub.publish(make_drive_cmd(0, math.nan, 0.0))
+    pub.publish(make_drive_cmd(0, 1.0, math.inf))
+    bad = JointState(name=["drive"], velocity=[1.0])
+    pub.publish(bad)
+    assert ros_client.spin_until(lambda: diag.last.get("dropped_commands") == "3", 10.0), diag.last
+    assert log.order == [0]  # nothing reached the wheels
+    pub.publish(make_drive_cmd(0, 1.0, 0.0))
+    assert ros_client.spin_until(lambda: 10_000_000 in log.poses, 10.0)
+    assert all(math.isfinite(v) for p in log.poses.values() for v in p)
+    assert log.poses[10_000_000][0] == pytest.approx(0.01, abs=1e-12)
+
+
+@pytest.mark.parametrize("args,name", [
+    (["-p", "wheelbase:=-1.0"], "wheelbase"),
+    (["-p", "mode:=fast"], "mode"),
+    (["-p", "initial_state:=[0.0, 1.0]"], "initial_state"),
+    (["-p", "control_period:=0.0"], "control_period"),
+    (["-p", "model:=tank"], "model"),
+])
+def test_invalid_parameters_are_refused_naming_the_parameter(ros_env, args, name):
+    proc = subprocess.run(node_command("simulator", args), env=ros_env, capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2
+    assert f"'{name}'" in proc.stderr and "must be" in proc.stderr
+
+
+def test_help_lists_parameters():
+    proc = subprocess.run([sys.executable, "-m", "car_sim.simulator_node", "--help"], capture_output=True,
+                          text=True, timeout=30)
+    assert proc.returncode == 0 and "wheelbase" in proc.stdout and "cmd_timeout" in proc.stdout
