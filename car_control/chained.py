@@ -1,7 +1,8 @@
-"""Chained form of the car-like robot, (2,4) case: eqs. (8)-(9) of the chapter (pure).
+"""Chained forms (pure): the car-like robot, (2,4) case, eqs. (8)-(9), and the unicycle (3), (2,3) case (Sect. 2.3).
 
-Defined only for |theta| < pi/2 (mod pi): ``cos(theta)`` appears in denominators. Callers that may
-reach theta = +-pi/2 must guard with :func:`chained_singularity_margin`.
+The car's chained form is defined only for |theta| < pi/2 (mod pi): ``cos(theta)`` appears in
+denominators. Callers that may reach theta = +-pi/2 must guard with :func:`chained_singularity_margin`.
+The unicycle's (2,3) transform is globally defined. General (2,n) machinery: :mod:`car_control.chained_general`.
 """
 from __future__ import annotations
 
@@ -49,3 +50,52 @@ def car_inputs_to_chained(v1: float, v2: float, theta: float, phi: float, wheelb
     u1 = c * v1
     u2 = (v2 + 3.0 * math.sin(theta) * sp * sp * u1 / (wheelbase * c * c)) / (wheelbase * c * c * c * cp * cp)
     return u1, u2
+
+
+# ---------------------------------------------------------------------------------------------
+# Unicycle, (2,3) chained form (Sect. 2.3). Globally defined (no singularity).
+# ---------------------------------------------------------------------------------------------
+UnicycleChainedState = tuple[float, float, float]
+
+
+def unicycle_to_chained(x: float, y: float, theta: float) -> UnicycleChainedState:
+    """Sect. 2.3: x1 = -theta, x2 = x cos(theta) + y sin(theta), x3 = -x sin(theta) + y cos(theta)
+    (x2, x3: the position in the frame attached to the robot body)."""
+    c, s = math.cos(theta), math.sin(theta)
+    return (-theta, x * c + y * s, -x * s + y * c)
+
+
+def unicycle_from_chained(x1: float, x2: float, x3: float) -> tuple[float, float, float]:
+    """Inverse of :func:`unicycle_to_chained`: theta = -x1, (x, y) = R(theta) (x2, x3)."""
+    theta = -x1
+    c, s = math.cos(theta), math.sin(theta)
+    return (x2 * c - x3 * s, x2 * s + x3 * c, theta)
+
+
+def unicycle_chained_inputs_to_unicycle(u1: float, u2: float, x3: float) -> tuple[float, float]:
+    """Sect. 2.3: v1 = x3 u1 + u2 (linear velocity, m/s), v2 = -u1 (angular velocity, rad/s)."""
+    return (x3 * u1 + u2, -u1)
+
+
+def unicycle_inputs_to_chained(v1: float, v2: float, x3: float) -> tuple[float, float]:
+    """Inverse of :func:`unicycle_chained_inputs_to_unicycle`: u1 = -v2, u2 = v1 + x3 v2."""
+    return (-v2, v1 + x3 * v2)
+
+
+def clamp_heading_for_chained(theta: float, margin: float) -> tuple[float, bool]:
+    """``theta`` moved to the nearest angle with ``|cos(theta)| >= margin`` (same quadrant side), and
+    whether it was moved: the guard for the chained-form singularity theta = +-pi/2 of (8)-(9)."""
+    c = math.cos(theta)
+    if abs(c) >= margin:
+        return theta, False
+    s = 1.0 if math.sin(theta) >= 0 else -1.0
+    c_new = margin if c >= 0 else -margin
+    return math.atan2(s * math.sqrt(1.0 - margin * margin), c_new), True
+
+
+def clamp_steering(phi: float, margin: float) -> tuple[float, bool]:
+    """``phi`` limited to ``|phi| <= pi/2 - margin`` (tan(phi) finite), and whether it was limited."""
+    limit = 0.5 * math.pi - margin
+    if abs(phi) <= limit:
+        return phi, False
+    return math.copysign(limit, phi), True

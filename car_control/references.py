@@ -1,0 +1,380 @@
+"""Reference generation from a flat output, Sect. 3.1 (pure).
+
+- :func:`car_reference`: eqs. (21)-(24), the reference car state ``(x_d, y_d, theta_d, phi_d)`` and
+  inputs ``(v_d1, v_d2)`` from a :class:`~car_control.reference_types.FlatOutputSample`, forward
+  (``direction = +1``) or backward (``-1``: ``v = -sqrt(...)``).
+- :func:`chained_reference`: the same in the (2,4) chained form (8): ``x_d2 = N/xd'^3``,
+  ``x_d3 = yd'/xd'``, ``u_d1 = xd'``, ``u_d2 = (N' xd' - 3 N xd'')/xd'^4``.
+- :class:`TimedCurve`: the path-parameter version, a geometric curve ``p(sigma)`` driven by a timing
+  law ``sigma(t)`` (e.g. :class:`RestToRestTiming`), for motions that start or end at rest: the
+  reference is computed in sigma (eq. (25) and the sigma forms of (22)-(24)) and
+  ``v_di(t) = w_di(sigma(t)) sigma'(t)``, so it stays defined where ``v_d1 = 0``.
+- :class:`SampledTrajectory`: the table form of a trajectory (what the planner sends over ROS and
+  the controller rebuilds); both the headless runner and the ROS controller sample the same table.
+
+Notation: ``N = yd'' xd' - xd'' yd'``, ``N' = yd''' xd' - xd''' yd'``, ``v = +-sqrt(xd'^2 + yd'^2)``.
+"""
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol, Sequence
+
+import numpy as np
+
+from car_control.reference_types import FlatOutputSample
+
+#: Below this reference speed (m/s) (21)-(24) are treated as undefined (v_d1 = 0).
+ZERO_SPEED = 1e-9
+#: Below this |xd'| (m/s) the chained reference is singular (theta_d = +-pi/2).
+CHAINED_MIN_XDOT = 1e-6
+
+
+@dataclass(frozen=True)
+class ReferenceSample(FlatOutputSample):
+    """A flat-output sample with what is known beyond the time derivatives.
+
+    ``path``: the derivatives with respect to the path parameter sigma (x', y', x'', ...), and
+    ``sigma``, ``sigma_dot``, ``sigma_ddot``, ``sigma_dddot`` the timing law, when the sample comes
+    from a :class:`TimedCurve`; then :func:`car_reference` uses the sigma form, defined at rest.
+    ``theta``: the reference heading (rad) when known otherwise (a sampled table), used where the
+    velocity vanishes.
+    """
+
+    path: FlatOutputSample | None = None
+    sigma: float = 0.0
+    sigma_dot: float = 0.0
+    sigma_ddot: float = 0.0
+    sigma_dddot: float = 0.0
+    theta: float | None = None
+
+
+class CarReference(NamedTuple):
+    """Reference state and inputs of the car, eqs. (21)-(24). ``guard`` is non-empty where the
+    formulas are undefined (``zero_velocity``: v_d1 = 0 without a path parameterisation)."""
+
+    x: float
+    y: float
+    theta: float
+    phi: float
+    v1: float
+    v2: float
+    guard: str = ""
+
+
+class ChainedReference(NamedTuple):
+    """Reference state and inputs of the (2,4) chained form (26). ``guard`` is
+    ``chained_singularity`` where xd' = 0 (theta_d = +-pi/2); xd' is then replaced by
+    ``+-CHAINED_MIN_XDOT`` so every value stays finite."""
+
+    x1: float
+    x2: float
+    x3: float
+    x4: float
+    u1: float
+    u2: float
+    guard: str = ""
+
+
+def _state_and_inputs(dx: float, dy: float, ddx: float, ddy: float, dddx: float, dddy: float,
+                      direction: int, wheelbase: float) -> tuple[float, float, float, float] | None:
+    """(theta, phi, v1, v2) from (21)-(24); None where v = 0."""
+    speed = math.sqrt(dx * dx + dy * dy)
+    if speed < ZERO_SPEED:
+        return None
+    v = speed if direction >= 0 else -speed                      # (21)
+    n = ddy * dx - ddx * dy
+    dn = dddy * dx - dddx * dy
+    theta = math.atan2(dy / v, dx / v)                           # (22)
+    v3 = v * v * v
+    phi = math.atan(wheelbase * n / v3)                          # (23)
+    v2 = wheelbase * v * (dn * v * v - 3.0 * n * (dx * ddx + dy * ddy)) / (v3 * v3 + wheelbase * wheelbase * n * n)  # (24)
+    return theta, phi, v, v2
+
+
+def _rest_heading(sample: FlatOutputSample) -> tuple[float, str]:
+    """Heading where v = 0: the table's theta if known, else the direction of the acceleration
+    (signed by ``direction``; exact when starting from rest or leaving a cusp)."""
+    theta = getattr(sample, "theta", None)
+    if theta is not None:
+        return theta, "zero_velocity"
+    d = 1.0 if sample.direction >= 0 else -1.0
+    if math.hypot(sample.ddx, sample.ddy) > ZERO_SPEED:
+        return math.atan2(d * sample.ddy, d * sample.ddx), "zero_velocity"
+    return 0.0, "zero_velocity"
+
+
+def car_reference(sample: FlatOutputSample, wheelbase: float) -> CarReference:
+    """Eqs. (21)-(24): the reference car state (x_d, y_d, theta_d, phi_d) and inputs (v_d1, v_d2).
+
+    A :class:`ReferenceSample` with a ``path`` uses the sigma form: the formulas applied to the
+    path derivatives give (theta_d, phi_d, w_d1, w_d2), and ``v_di = w_di sigma'`` (Sect. 3.1).
+    Otherwise, where v = 0 the formulas are undefined: the heading comes from :func:`_rest_heading`,
+    ``phi_d = 0``, ``v_d1 = v_d2 = 0`` and ``guard = "zero_velocity"``.
+    """
+    path = getattr(sample, "path", None)
+    if path is not None:
+        res = _state_and_inputs(path.dx, path.dy, path.ddx, path.ddy, path.dddx, path.dddy,
+                                path.direction, wheelbase)
+        if res is not None:
+            theta, phi, w1, w2 = res
+            sd = sample.sigma_dot
+            return CarReference(sample.x, sample.y, theta, phi, w1 * sd, w2 * sd)
+    res = _state_and_inputs(sample.dx, sample.dy, sample.ddx, sample.ddy, sample.dddx, sample.dddy,
+                            sample.direction, wheelbase)
+    if res is None:
+        theta, guard = _rest_heading(sample)
+        return CarReference(sample.x, sample.y, theta, 0.0, 0.0, 0.0, guard)
+    theta, phi, v1, v2 = res
+    return CarReference(sample.x, sample.y, theta, phi, v1, v2)
+
+
+def heading_rates(sample: FlatOutputSample) -> tuple[float, float, float]:
+    """(theta_d, theta_d', theta_d'') of the reference: (22), ``theta' = N/v^2`` and
+    ``theta'' = (N' v^2 - 2 N (xd' xd'' + yd' yd''))/v^4``. In the sigma form
+    ``theta' = theta_sigma sigma'``, ``theta'' = theta_sigma2 sigma'^2 + theta_sigma sigma''``.
+    Where v = 0 (no path parameterisation) the rates are 0."""
+    path = getattr(sample, "path", None)
+    if path is not None:
+        r = _heading_rates(path)
+        if r is not None:
+            sd, sdd = sample.sigma_dot, sample.sigma_ddot
+            return r[0], r[1] * sd, r[2] * sd * sd + r[1] * sdd
+    r = _heading_rates(sample)
+    if r is None:
+        return _rest_heading(sample)[0], 0.0, 0.0
+    return r
+
+
+def _heading_rates(s: FlatOutputSample) -> tuple[float, float, float] | None:
+    v2 = s.dx * s.dx + s.dy * s.dy
+    if v2 < ZERO_SPEED * ZERO_SPEED:
+        return None
+    v = math.sqrt(v2) if s.direction >= 0 else -math.sqrt(v2)
+    n = s.ddy * s.dx - s.ddx * s.dy
+    dn = s.dddy * s.dx - s.dddx * s.dy
+    theta = math.atan2(s.dy / v, s.dx / v)
+    return theta, n / v2, (dn * v2 - 2.0 * n * (s.dx * s.ddx + s.dy * s.ddy)) / (v2 * v2)
+
+
+def chained_reference(sample: FlatOutputSample, wheelbase: float) -> ChainedReference:
+    """Sect. 3.1, chained form (26): ``x_d1 = x_d``, ``x_d2 = N/xd'^3``, ``x_d3 = yd'/xd'``,
+    ``x_d4 = y_d``, ``u_d1 = xd'``, ``u_d2 = (N' xd' - 3 N xd'')/xd'^4``.
+
+    The result does not depend on the wheelbase (tan(phi_d)/l = N/v^3 cancels it); the argument is
+    kept for symmetry with :func:`car_reference`. Valid forward and backward (the chained form is
+    defined modulo pi in theta). Singular at xd' = 0 (theta_d = +-pi/2): see :class:`ChainedReference`.
+    """
+    dx = sample.dx
+    guard = ""
+    if abs(dx) < CHAINED_MIN_XDOT:
+        dx = math.copysign(CHAINED_MIN_XDOT, dx) if dx != 0.0 else CHAINED_MIN_XDOT
+        guard = "chained_singularity"
+    n = sample.ddy * dx - sample.ddx * sample.dy
+    dn = sample.dddy * dx - sample.dddx * sample.dy
+    dx2 = dx * dx
+    return ChainedReference(sample.x, n / (dx2 * dx), sample.dy / dx, sample.y, dx,
+                            (dn * dx - 3.0 * n * sample.ddx) / (dx2 * dx2), guard)
+
+
+# --------------------------------------------------------------------------------------------
+# Path parameter and timing law
+# --------------------------------------------------------------------------------------------
+class TimingLaw(Protocol):
+    """sigma(t) and its derivatives; held (constant, zero rates) outside [0, duration]."""
+
+    duration: float
+
+    def evaluate(self, t: float) -> tuple[float, float, float, float]: ...
+
+
+class RestToRestTiming:
+    """Quintic rest-to-rest timing law ``sigma = L (10 s^3 - 15 s^4 + 6 s^5)``, ``s = t/T``:
+    ``sigma(0) = 0``, ``sigma(T) = L``, ``sigma' = sigma'' = 0`` at both ends (Sect. 3.3.2);
+    held at 0 before and at L after."""
+
+    def __init__(self, length: float, duration: float):
+        if not (math.isfinite(length) and length > 0):
+            raise ValueError(f"length must be > 0 (path parameter units), got {length!r}")
+        if not (math.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration must be > 0 s, got {duration!r}")
+        self.length = float(length)
+        self.duration = float(duration)
+
+    def evaluate(self, t: float) -> tuple[float, float, float, float]:
+        T, L = self.duration, self.length
+        if t <= 0.0:
+            return 0.0, 0.0, 0.0, 0.0
+        if t >= T:
+            return L, 0.0, 0.0, 0.0
+        s = t / T
+        s2 = s * s
+        return (L * s2 * s * (10.0 - 15.0 * s + 6.0 * s2),
+                L / T * 30.0 * s2 * (1.0 - 2.0 * s + s2),
+                L / (T * T) * 60.0 * s * (1.0 - 3.0 * s + 2.0 * s2),
+                L / (T * T * T) * 60.0 * (1.0 - 6.0 * s + 6.0 * s2))
+
+
+class TimedCurve:
+    """A geometric curve ``p(sigma)`` (any object with ``sample(sigma)`` giving derivatives with
+    respect to sigma) driven by a timing law: ``p(t) = p(sigma(t))``.
+
+    Time derivatives by the chain rule: ``p' = p_s s'``, ``p'' = p_ss s'^2 + p_s s''``,
+    ``p''' = p_sss s'^3 + 3 p_ss s' s'' + p_s s'''``. Samples are :class:`ReferenceSample` with the
+    sigma derivatives attached, so :func:`car_reference` stays defined at rest (Sect. 3.1).
+    """
+
+    def __init__(self, curve: Any, timing_law: TimingLaw):
+        self.curve = curve
+        self.timing_law = timing_law
+        self.name = f"{getattr(curve, 'name', 'curve')}_timed"
+        self.duration = float(timing_law.duration)
+        self.direction = getattr(curve, "direction", 1)
+
+    def sample(self, t: float) -> ReferenceSample:
+        sigma, sd, sdd, sddd = self.timing_law.evaluate(t)
+        p = self.curve.sample(sigma)
+        sd2 = sd * sd
+        return ReferenceSample(
+            p.x, p.y, p.dx * sd, p.dy * sd,
+            p.ddx * sd2 + p.dx * sdd, p.ddy * sd2 + p.dy * sdd,
+            p.dddx * sd2 * sd + 3.0 * p.ddx * sd * sdd + p.dx * sddd,
+            p.dddy * sd2 * sd + 3.0 * p.ddy * sd * sdd + p.dy * sddd,
+            direction=p.direction, path=p, sigma=sigma, sigma_dot=sd, sigma_ddot=sdd, sigma_dddot=sddd)
+
+
+# --------------------------------------------------------------------------------------------
+# The table form (what travels over ROS)
+# --------------------------------------------------------------------------------------------
+_COLUMNS = ("x", "y", "theta", "dx", "dy", "dtheta", "ddx", "ddy", "ddtheta")
+
+
+def _wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+class SampledTrajectory:
+    """A trajectory as a table of samples at times ``start_time_ns + times_ns[i]``.
+
+    Columns (numpy float64 arrays): x, y (m), theta (rad, (22)), dx, dy (m/s), dtheta (rad/s),
+    ddx, ddy (m/s^2), ddtheta (rad/s^2); ``times_ns`` int64 nanoseconds from the start (strictly
+    increasing, first 0 not required); ``start_time_ns`` (int, sim time of ``times_ns == 0``),
+    ``direction`` (+1/-1, the trajectory's declared direction).
+
+    :meth:`sample` takes ABSOLUTE sim time ``t`` (s): ``k = round(t 1e9) - start_time_ns``; at a
+    node it returns exactly the table values; between nodes it interpolates linearly (theta along
+    the shorter arc); outside the table it holds the end samples. The third derivatives are central
+    differences of (ddx, ddy) over the neighbouring nodes (one-sided at the ends), interpolated the
+    same way. Where the table's speed is nonzero the sample's direction is the sign of the velocity
+    along the heading, otherwise the declared ``direction``; the sample also carries ``theta``.
+    """
+
+    def __init__(self, times_ns: Any, x: Any, y: Any, theta: Any, dx: Any, dy: Any, dtheta: Any,
+                 ddx: Any, ddy: Any, ddtheta: Any, start_time_ns: int = 0, direction: int = 1):
+        times = np.asarray(times_ns)
+        if times.ndim != 1 or times.size < 1:
+            raise ValueError("times_ns must be a non-empty 1-D array of nanoseconds")
+        if not np.issubdtype(times.dtype, np.integer):
+            if not np.all(np.isfinite(times.astype(float))) or np.any(times != np.round(times)):
+                raise ValueError("times_ns must be integers (nanoseconds)")
+        self.times_ns = times.astype(np.int64)
+        if self.times_ns.size > 1 and np.any(np.diff(self.times_ns) <= 0):
+            raise ValueError("times_ns must be strictly increasing")
+        cols = {}
+        for name, value in zip(_COLUMNS, (x, y, theta, dx, dy, dtheta, ddx, ddy, ddtheta)):
+            arr = np.asarray(value, dtype=np.float64)
+            if arr.shape != self.times_ns.shape:
+                raise ValueError(f"column {name} has {arr.size} values, times_ns has {self.times_ns.size}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"column {name} must be all finite")
+            cols[name] = arr
+            setattr(self, name, arr)
+        if direction not in (1, -1):
+            raise ValueError(f"direction must be +1 or -1, got {direction!r}")
+        self.direction = int(direction)
+        self.start_time_ns = int(start_time_ns)
+        self.start_time = self.start_time_ns * 1e-9
+        self.duration = float(self.times_ns[-1] - self.times_ns[0]) * 1e-9 if self.times_ns.size > 1 else 0.0
+        # Plain Python lists for fast scalar access in sample().
+        self._t = [int(v) for v in self.times_ns]
+        self._cols = [cols[name].tolist() for name in _COLUMNS]
+        self._dddx = self._central_difference(cols["ddx"])
+        self._dddy = self._central_difference(cols["ddy"])
+
+    def _central_difference(self, values: np.ndarray) -> list[float]:
+        n = values.size
+        if n < 2:
+            return [0.0] * n
+        t = self.times_ns.astype(np.float64) * 1e-9
+        out = np.empty(n)
+        out[1:-1] = (values[2:] - values[:-2]) / (t[2:] - t[:-2])
+        out[0] = (values[1] - values[0]) / (t[1] - t[0])
+        out[-1] = (values[-1] - values[-2]) / (t[-1] - t[-2])
+        return out.tolist()
+
+    @classmethod
+    def from_curve(cls, curve: Any, start_time: float, duration: float, sample_period: float,
+                   wheelbase: float) -> "SampledTrajectory":
+        """Sample ``curve`` (curve time 0 at sim time ``start_time``) every ``sample_period`` s over
+        ``[0, duration]`` (the last node is exactly at ``duration``). Theta and its rates come from
+        (22) via :func:`heading_rates`; ``wheelbase`` (m) is validated for the consumer's (23)-(24)."""
+        for name, value, ok in (("start_time", start_time, math.isfinite(start_time)),
+                                ("duration", duration, math.isfinite(duration) and duration > 0),
+                                ("sample_period", sample_period, math.isfinite(sample_period) and sample_period > 0),
+                                ("wheelbase", wheelbase, math.isfinite(wheelbase) and wheelbase > 0)):
+            if not ok:
+                raise ValueError(f"{name} must be {'finite' if name == 'start_time' else '> 0'}, got {value!r}")
+        period_ns = int(round(sample_period * 1e9))
+        duration_ns = int(round(duration * 1e9))
+        if period_ns <= 0:
+            raise ValueError(f"sample_period must be >= 1 ns, got {sample_period!r}")
+        times = list(range(0, duration_ns, period_ns))
+        if not times or times[-1] != duration_ns:
+            times.append(duration_ns)
+        rows = []
+        for k in times:
+            s = curve.sample(k * 1e-9)
+            theta, dtheta, ddtheta = heading_rates(s)
+            rows.append((s.x, s.y, theta, s.dx, s.dy, dtheta, s.ddx, s.ddy, ddtheta))
+        data = np.array(rows, dtype=np.float64).T
+        return cls(np.array(times, dtype=np.int64), *data, start_time_ns=int(round(start_time * 1e9)),
+                   direction=int(getattr(curve, "direction", 1)))
+
+    def __len__(self) -> int:
+        return len(self._t)
+
+    def sample(self, t: float) -> ReferenceSample:
+        """The flat output at ABSOLUTE sim time ``t`` (s); see the class docstring."""
+        k = int(round(t * 1e9)) - self.start_time_ns
+        times = self._t
+        c = self._cols
+        i = bisect.bisect_right(times, k) - 1
+        if i < 0 or i >= len(times) - 1 or k == times[i]:
+            i = 0 if i < 0 else i
+            vals = [col[i] for col in c]
+            dddx, dddy = self._dddx[i], self._dddy[i]
+        else:
+            f = (k - times[i]) / (times[i + 1] - times[i])
+            vals = [col[i] + f * (col[i + 1] - col[i]) for col in c]
+            vals[2] = c[2][i] + f * _wrap(c[2][i + 1] - c[2][i])
+            dddx = self._dddx[i] + f * (self._dddx[i + 1] - self._dddx[i])
+            dddy = self._dddy[i] + f * (self._dddy[i + 1] - self._dddy[i])
+        x, y, theta, dx, dy, _dth, ddx, ddy, _ddth = vals
+        along = dx * math.cos(theta) + dy * math.sin(theta)
+        direction = self.direction
+        if abs(along) > ZERO_SPEED:
+            direction = 1 if along > 0 else -1
+        return ReferenceSample(x, y, dx, dy, ddx, ddy, dddx, dddy, direction=direction, theta=theta)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The table: times_ns and every column, by name."""
+        out = {"times_ns": self.times_ns}
+        out.update({name: getattr(self, name) for name in _COLUMNS})
+        return out
+
+
+def tracking_errors(state: Sequence[float], ref: CarReference) -> dict[str, float]:
+    """Errors reference minus actual of the car state: ex, ey (m), etheta, ephi (rad, wrapped)."""
+    x, y, theta, phi = state
+    return {"ex": ref.x - x, "ey": ref.y - y, "etheta": _wrap(ref.theta - theta), "ephi": ref.phi - phi}

@@ -1,0 +1,111 @@
+"""Trajectory tracking by approximate linearisation on the chained form, eqs. (28)-(30) (pure).
+
+With the chained reference (26) and errors ``x~ = x_d - x`` (Sect. 3.2), the applied chained input is
+
+    ``u1 = u_d1 + k1 x~1``,  ``u2 = u_d2 + k2 x~2 + (k3/u_d1) x~3 + (k4/u_d1^2) x~4``   (28)-(29)
+
+(the chapter's ``u = u_d + u~`` has the sign of u~ reversed w.r.t. its own definition of x~; see
+seed-notes). Gains from the eigenvalues of the linearised error dynamics: ``k1 = lambda1``,
+``k2 = lambda2 + 2 zeta omega_n``, ``k3 = omega_n^2 + 2 zeta omega_n lambda2``, ``k4 = omega_n^2 lambda2``
+(chapter, Figs. 5-7: 5, 5, 5, 1 -> k = 5, 15, 75, 125: four eigenvalues at -5).
+Variant ``input_scaled`` (30): three eigenvalues at ``-alpha |u_d1|``, i.e.
+``u2 = u_d2 + 3 alpha |u_d1| x~2 + 3 alpha^2 u_d1 x~3 + alpha^3 |u_d1| x~4``, which goes to the
+feedforward when the reference stops. The car inputs come from (9).
+
+Guards: the car's heading near +-pi/2 (chained form undefined) is clamped to ``|cos theta| >=
+chained_margin`` (guard ``chained_singularity``); the reference's ``xd' = 0`` likewise
+(``reference_chained_singularity``); in (29) ``|u_d1|`` is floored at ``min_reference_speed``
+(guard ``reference_speed``); the steering angle is kept below pi/2 - 1e-6 for tan(phi).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from car_control.chained import (chained_inputs_to_car, clamp_heading_for_chained, clamp_steering,
+                                  to_chained)
+from car_control.reference_types import ReferenceKind
+from car_control.references import car_reference, chained_reference, tracking_errors
+from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
+
+STEERING_MARGIN = 1e-6  # rad from pi/2
+
+
+@dataclass(frozen=True)
+class Gains:
+    lambda1: float = gain(5.0, "eigenvalue -lambda1 of the x1 error (k1 = lambda1), 1/s", minimum=0.0,
+                          exclusive_minimum=True)
+    lambda2: float = gain(5.0, "real eigenvalue -lambda2 of the (x2, x3, x4) error, 1/s", minimum=0.0,
+                          exclusive_minimum=True)
+    omega_n: float = gain(5.0, "modulus of the complex eigenvalue pair, rad/s", minimum=0.0,
+                          exclusive_minimum=True)
+    zeta: float = gain(1.0, "damping of the complex eigenvalue pair (chapter: 0 < zeta <= 1)",
+                       minimum=0.0, exclusive_minimum=True)
+    variant: str = choice("eigenvalue", ("eigenvalue", "input_scaled"),
+                          "eigenvalue: (29) with constant eigenvalues; input_scaled: (30), three "
+                          "eigenvalues at -alpha |u_d1|")
+    alpha: float = gain(5.0, "input-scaled variant (30): eigenvalues at -alpha |u_d1|, 1/m",
+                        minimum=0.0, exclusive_minimum=True)
+    min_reference_speed: float = gain(1e-3, "floor of |u_d1| in the 1/u_d1 terms of (29), m/s",
+                                      minimum=0.0, exclusive_minimum=True)
+    chained_margin: float = gain(0.05, "smallest |cos(theta)| used in the chained transform (8)-(9)",
+                                 minimum=0.0, maximum=1.0, exclusive_minimum=True)
+
+
+def eigenvalue_gains(lambda1: float, lambda2: float, omega_n: float, zeta: float) -> tuple[float, float, float, float]:
+    """Sect. 3.2: (k1, k2, k3, k4) for eigenvalues -lambda1, -lambda2 and the pair (omega_n, zeta)."""
+    return (lambda1, lambda2 + 2.0 * zeta * omega_n, omega_n * omega_n + 2.0 * zeta * omega_n * lambda2,
+            omega_n * omega_n * lambda2)
+
+
+class ApproximateLinearization(Strategy):
+    """Eqs. (28)-(29) (or (30)) on the chained form (8), applied through (9)."""
+
+    name = "approximate_linearization"
+    Gains = Gains
+    _reference_kind = ReferenceKind.TRAJECTORY
+
+    def reset(self) -> None:
+        g = self.gains
+        self._k = eigenvalue_gains(g.lambda1, g.lambda2, g.omega_n, g.zeta)
+
+    def command(self, t: float, state: State, reference: Any) -> StrategyOutput:
+        g = self.gains
+        l = self.wheelbase
+        sample = reference.sample(t)
+        guards = []
+        ref = chained_reference(sample, l)
+        if ref.guard:
+            guards.append("reference_" + ref.guard)
+        x, y, theta, phi = state
+        theta_c, moved = clamp_heading_for_chained(theta, g.chained_margin)
+        if moved:
+            guards.append("chained_singularity")
+        phi_c, limited = clamp_steering(phi, STEERING_MARGIN)
+        if limited:
+            guards.append("steering_singularity")
+        x1, x2, x3, x4 = to_chained(x, y, theta_c, phi_c, l)
+        e1, e2, e3, e4 = ref.x1 - x1, ref.x2 - x2, ref.x3 - x3, ref.x4 - x4
+        ud1, ud2 = ref.u1, ref.u2
+        k1, k2, k3, k4 = self._k
+        u1 = ud1 + k1 * e1                                                   # (28)
+        if g.variant == "input_scaled":                                      # (30)
+            a = g.alpha
+            s = abs(ud1)
+            u2 = ud2 + 3.0 * a * s * e2 + 3.0 * a * a * ud1 * e3 + a * a * a * s * e4
+        else:                                                                # (29)
+            u = ud1
+            if abs(u) < g.min_reference_speed:
+                u = math.copysign(g.min_reference_speed, u) if u != 0.0 else g.min_reference_speed
+                guards.append("reference_speed")
+            u2 = ud2 + k2 * e2 + k3 / u * e3 + k4 / (u * u) * e4
+        v1, v2 = chained_inputs_to_car(u1, u2, theta_c, phi_c, l)            # (9)
+        car_ref = car_reference(sample, l)
+        diagnostics: dict[str, float | str] = tracking_errors(state, car_ref)
+        diagnostics.update({"e1": e1, "e2": e2, "e3": e3, "e4": e4, "u1": u1, "u2": u2,
+                            "u_d1": ud1, "u_d2": ud2, "v_d1": car_ref.v1, "v_d2": car_ref.v2})
+        return StrategyOutput(v1, v2, diagnostics, guard=" ".join(guards))
+
+
+STRATEGY = ApproximateLinearization
