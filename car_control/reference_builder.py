@@ -1,0 +1,168 @@
+"""What a strategy is given to follow, built from a scenario's reference description (pure).
+
+One data path for every run: the headless runner calls :func:`build_reference`, and so do the ROS
+planner (to publish) and the controller (to rebuild what it received), so both kinds of run see
+identical references.
+
+- ``trajectory``: the curve's flat output ``(x_d(t), y_d(t))`` sampled every ``sample_period`` over
+  the run (:class:`car_control.references.SampledTrajectory`); the strategies turn it into the
+  reference car state with (21)-(24).
+- ``path``: the same curve reduced to geometry, points ``(x, y)`` taken along it
+  (:class:`car_control.path.SampledPath`), for path following in path coordinates (14)-(15).
+- ``goal``: a :class:`car_control.reference_types.Goal` (point stabilisation, Sect. 4).
+
+The arguments are plain values (no scenario object), so that ``car_control`` never imports
+``car_tools``; :func:`build_reference_from_spec` accepts anything with the same attribute names
+(e.g. ``car_tools.scenario.ReferenceSpec``).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Sequence
+
+from car_control.reference_types import Goal, ReferenceKind
+
+#: Sim-time spacing of the curve samples that make a path's points, s. Fine enough for curvature
+#: and its derivative at the chapter's speeds (~1 m/s: 1 cm between points).
+PATH_SAMPLE_PERIOD = 0.01
+#: Most points a path is built from (longer curves are sampled more coarsely).
+PATH_MAX_POINTS = 5000
+
+KINDS = tuple(k.value for k in ReferenceKind)
+DIRECTIONS = ("forward", "backward")
+
+
+def _check_common(kind: str, direction: str, wheelbase: float, sample_period: float, duration: float) -> None:
+    if kind not in KINDS:
+        raise ValueError(f"reference.kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if direction not in DIRECTIONS:
+        raise ValueError(f"reference.direction must be forward or backward, got {direction!r}")
+    if not (math.isfinite(wheelbase) and wheelbase > 0):
+        raise ValueError(f"wheelbase must be > 0 m, got {wheelbase!r}")
+    if not (math.isfinite(sample_period) and sample_period > 0):
+        raise ValueError(f"sample_period must be > 0 s, got {sample_period!r}")
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be > 0 s, got {duration!r}")
+
+
+def build_reference(kind: str, curve: str = "", params: Mapping[str, Any] | None = None,
+                    start_time: float = 0.0, direction: str = "forward",
+                    goal: Sequence[float] = (0.0, 0.0, 0.0), *, wheelbase: float,
+                    sample_period: float, duration: float) -> Any:
+    """The reference a strategy consumes, for a run over sim time ``[0, duration]`` (s).
+
+    ``kind`` trajectory | path | goal; ``curve`` and ``params`` name the curve
+    (:func:`car_control.curves.make_curve`); ``start_time`` (s) is the sim time at which the curve's
+    own time is 0 (trajectory only); ``direction`` forward | backward (the sign of v in (21));
+    ``goal`` ``[x, y, theta]`` (m, m, rad) for kind goal; ``wheelbase`` l (m) for (23)-(24);
+    ``sample_period`` (s) the trajectory's sample spacing.
+    """
+    kind = getattr(kind, "value", kind)
+    _check_common(kind, direction, wheelbase, sample_period, duration)
+    if kind == ReferenceKind.GOAL.value:
+        values = tuple(float(v) for v in goal)
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise ValueError(f"reference.goal must be 3 finite numbers [x, y, theta], got {goal!r}")
+        return Goal(*values)
+    if not curve:
+        raise ValueError(f"reference.curve is required for a {kind} reference")
+    if not math.isfinite(start_time):
+        raise ValueError(f"reference.start_time must be finite, got {start_time!r}")
+    from car_control.curves import make_curve  # imported here: goal runs need no curves
+
+    shape = make_curve(curve, dict(params or {}), direction)
+    if kind == ReferenceKind.TRAJECTORY.value:
+        from car_control.references import SampledTrajectory
+
+        # Cover the whole run: from the curve's start to the end of the run (at least one period).
+        span = max(duration - float(start_time), sample_period)
+        return SampledTrajectory.from_curve(shape, float(start_time), span, sample_period, wheelbase)
+    return build_path(shape, duration)
+
+
+def _period(shape: Any, times: list[float], xs: list[float], ys: list[float]) -> float | None:
+    """The first time the curve returns to its start point with its start velocity direction
+    (a closed curve: circle, figure eight), refined by golden-section search; None if it does not."""
+    p0 = shape.sample(times[0])
+    n0 = math.hypot(p0.dx, p0.dy)
+    if n0 == 0:
+        return None
+    chords = [math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i]) for i in range(len(xs) - 1)]
+    spacing = sorted(chords)[len(chords) // 2]
+    for i in range(3, len(xs)):
+        if math.hypot(xs[i] - p0.x, ys[i] - p0.y) > 1.5 * spacing:
+            continue
+        p = shape.sample(times[i])
+        n = math.hypot(p.dx, p.dy)
+        if n == 0 or (p.dx * p0.dx + p.dy * p0.dy) / (n * n0) < 0.99:
+            continue
+        lo, hi = times[i - 1], times[min(i + 1, len(times) - 1)]
+
+        def gap(t: float) -> float:
+            q = shape.sample(t)
+            return math.hypot(q.x - p0.x, q.y - p0.y)
+
+        g = (math.sqrt(5.0) - 1.0) / 2.0
+        a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+        for _ in range(60):
+            if gap(a) < gap(b):
+                hi = b
+            else:
+                lo = a
+            a, b = hi - g * (hi - lo), lo + g * (hi - lo)
+        period = 0.5 * (lo + hi)
+        return period if gap(period) < 1e-6 * max(1.0, spacing) + 0.01 * spacing else None
+    return None
+
+
+def path_points(shape: Any, duration: float, sample_period: float = PATH_SAMPLE_PERIOD,
+                max_points: int = PATH_MAX_POINTS) -> tuple[list[float], list[float]]:
+    """Points ``(x, y)`` of ``shape`` (a curve with ``sample(t)``) at curve times from 0 over
+    ``duration`` s (or the curve's own shorter ``duration``). A closed curve (circle, figure eight)
+    is sampled over exactly one period so that the path closes on itself instead of overlapping."""
+    span = min(float(duration), float(getattr(shape, "duration", math.inf)))
+    count = max(3, min(int(math.ceil(span / sample_period)) + 1, max_points))
+    times = [i * span / (count - 1) for i in range(count)]
+    pts = [shape.sample(t) for t in times]
+    xs = [p.x for p in pts]
+    ys = [p.y for p in pts]
+    period = _period(shape, times, xs, ys)
+    if period is not None:
+        count = max(3, int(round(period / (span / (count - 1)))) + 1)
+        times = [i * period / (count - 1) for i in range(count)]
+        pts = [shape.sample(t) for t in times]
+        xs = [p.x for p in pts]
+        ys = [p.y for p in pts]
+    return xs, ys
+
+
+def path_from_points(xs: Sequence[float], ys: Sequence[float]) -> Any:
+    """The path a strategy follows through points ``(x, y)`` (m) in travel order: a
+    :class:`car_control.path.SampledPath`, or a :class:`car_control.path.PathSequence` when the
+    points reverse direction (cusp). The controller node rebuilds a received ``nav_msgs/Path`` with
+    this very call, so the headless and ROS runs follow the same path object."""
+    from car_control.path import PathSequence, SampledPath, find_cusps
+
+    if len(xs) < 3:
+        raise ValueError(f"a path needs at least 3 distinct points, got {len(xs)}")
+    if find_cusps(xs, ys):
+        return PathSequence.from_points(xs, ys)
+    return SampledPath.from_points(xs, ys)
+
+
+def build_path(shape: Any, duration: float) -> Any:
+    """The path through the points of ``shape`` over ``duration`` s (:func:`path_points`,
+    :func:`path_from_points`)."""
+    xs, ys = path_points(shape, duration)
+    if len(xs) < 3:
+        raise ValueError("reference: the curve does not move over the run, so it makes no path")
+    return path_from_points(xs, ys)
+
+
+def build_reference_from_spec(spec: Any, wheelbase: float, sample_period: float, duration: float) -> Any:
+    """:func:`build_reference` from an object with attributes kind, curve, params, start_time,
+    direction and goal (such as ``car_tools.scenario.ReferenceSpec``)."""
+    return build_reference(spec.kind, getattr(spec, "curve", ""), getattr(spec, "params", None),
+                           getattr(spec, "start_time", 0.0), getattr(spec, "direction", "forward"),
+                           getattr(spec, "goal", (0.0, 0.0, 0.0)), wheelbase=wheelbase,
+                           sample_period=sample_period, duration=duration)

@@ -1,0 +1,161 @@
+"""The headless runner: a scenario's closed loop without ROS, as fast as Python allows.
+
+This loop is the contract the ROS run (simulator + controller nodes in lockstep) mirrors exactly:
+at step k, sim time ``t_k = k * period_ns * 1e-9`` s, the controller sees the measured state as the
+odometry message carries it (heading through a quaternion, :func:`car_sim.frames.through_quaternion`),
+computes ``(v1, v2)`` with :meth:`Strategy.safe_command`, and the vehicle integrates that command,
+held, over the following control period (zero-order hold). Row k of the trajectory is
+``(t_k, x, y, theta, phi, v1, v2)``: the measured state and the command it produced.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from car_control.reference_builder import build_reference_from_spec
+from car_control.strategies import make_strategy
+from car_sim.frames import through_quaternion
+from car_sim.vehicle import DriveCommand, Vehicle
+
+
+@dataclass
+class RunResult:
+    """What a headless run produced."""
+
+    name: str
+    out_dir: Path | None
+    arrays: dict[str, np.ndarray]
+    metrics: dict[str, Any]
+    steps: int
+    loop_seconds: float       # wall time of the closed loop, s
+    total_seconds: float      # wall time including reference, metrics and outputs, s
+    guards: dict[str, dict[str, float]] = field(default_factory=dict)
+    final_diagnostics: dict[str, Any] = field(default_factory=dict)
+    diagnostics: list[tuple[float, dict[str, Any]]] = field(default_factory=list)  # sampled (t, diagnostics)
+
+
+#: Sim-time spacing of the strategy diagnostics kept in ``diagnostics.csv``, s.
+DIAGNOSTICS_PERIOD = 0.01
+
+
+def simulate(scenario: Any, reference: Any = None, progress: bool = False,
+             diagnostics: list[tuple[float, dict[str, Any]]] | None = None
+             ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, float]], dict[str, Any], float]:
+    """Run the closed loop of ``scenario``; returns (arrays, guards, last diagnostics, loop seconds).
+
+    ``guards`` maps each singularity guard a strategy reported to its count and first time (s).
+    If ``diagnostics`` is a list, ``(t, strategy diagnostics)`` is appended to it every
+    :data:`DIAGNOSTICS_PERIOD` s of sim time.
+    """
+    wheelbase = scenario.vehicle.wheelbase
+    vehicle = Vehicle(scenario.vehicle, scenario.initial_state)
+    strategy = make_strategy(scenario.strategy.name, wheelbase, scenario.strategy.gains)
+    if reference is None:
+        reference = build_reference_from_spec(scenario.reference, wheelbase, scenario.control_period,
+                                              scenario.duration)
+    kind = getattr(strategy.reference_kind, "value", strategy.reference_kind)
+    if kind != scenario.reference.kind:
+        raise ValueError(f"strategy {scenario.strategy.name} needs a {kind} reference, "
+                         f"the scenario gives reference.kind {scenario.reference.kind}")
+    steps = scenario.steps
+    period = scenario.control_period
+    period_ns = scenario.control_period_ns
+    n = steps + 1
+    ts = [0.0] * n
+    xs = [0.0] * n
+    ys = [0.0] * n
+    ths = [0.0] * n
+    phs = [0.0] * n
+    v1s = [0.0] * n
+    v2s = [0.0] * n
+    guards: dict[str, dict[str, float]] = {}
+    measure = vehicle.measure
+    step = vehicle.step
+    command = strategy.safe_command
+    yaw = through_quaternion
+    Command = DriveCommand
+    report_every = max(1, n // 10)
+    keep = diagnostics is not None
+    diagnostics_every = max(1, int(round(DIAGNOSTICS_PERIOD / period)))
+    out = None
+    start = time.perf_counter()
+    for k in range(n):
+        t = (k * period_ns) * 1e-9
+        m = measure()
+        theta = yaw(m.theta)
+        out = command(t, (m.x, m.y, theta, m.phi), reference)
+        v1 = out.drive_velocity
+        v2 = out.steering_rate
+        ts[k] = t
+        xs[k] = m.x
+        ys[k] = m.y
+        ths[k] = theta
+        phs[k] = m.phi
+        v1s[k] = v1
+        v2s[k] = v2
+        if out.guard:
+            for g in out.guard.split():
+                entry = guards.get(g)
+                if entry is None:
+                    guards[g] = {"count": 1, "first_time": t}
+                else:
+                    entry["count"] += 1
+        if keep and k % diagnostics_every == 0:
+            diagnostics.append((t, out.diagnostics))
+        if k < steps:
+            step(Command(v1, v2), period)
+        if progress and k % report_every == 0:
+            print(f"  {scenario.name}: t = {t:.1f} / {scenario.duration:g} s", file=sys.stderr, flush=True)
+    loop_seconds = time.perf_counter() - start
+    arrays = {"t": np.asarray(ts), "x": np.asarray(xs), "y": np.asarray(ys), "theta": np.unwrap(np.asarray(ths)),
+              "phi": np.asarray(phs), "v1": np.asarray(v1s), "v2": np.asarray(v2s)}
+    diagnostics = dict(out.diagnostics) if out is not None else {}
+    return arrays, guards, diagnostics, loop_seconds
+
+
+def run_headless(scenario: Any, out_dir: Path | None, figures: bool = True, progress: bool = False) -> RunResult:
+    """Run ``scenario`` headless; write its outputs into ``out_dir`` (if given) and return them.
+
+    Outputs (see :func:`car_tools.report.write_run_outputs`): ``trajectory.csv``, ``metrics.json``,
+    ``scenario.yaml`` and, with ``figures``, the PNG figures.
+    """
+    from car_tools.report import analyse, write_run_outputs
+    from car_tools.metrics import json_safe
+
+    t0 = time.perf_counter()
+    wheelbase = scenario.vehicle.wheelbase
+    reference = build_reference_from_spec(scenario.reference, wheelbase, scenario.control_period, scenario.duration)
+    sampled: list[tuple[float, dict[str, Any]]] = []
+    arrays, guards, diagnostics, loop_seconds = simulate(scenario, reference, progress, sampled)
+    extra = {"runner": "headless", "scenario": scenario.name, "strategy": scenario.strategy.name,
+             "steps": scenario.steps, "control_period": scenario.control_period,
+             "loop_seconds": loop_seconds, "guards": guards, "final_diagnostics": json_safe(diagnostics)}
+    if out_dir is not None:
+        metrics = write_run_outputs(Path(out_dir), arrays, scenario, reference, figures=figures, extra=extra)
+        write_diagnostics_csv(Path(out_dir) / "diagnostics.csv", sampled)
+    else:
+        metrics, _ = analyse(arrays, scenario, reference)
+        metrics["run"] = json_safe(extra)
+    total = time.perf_counter() - t0
+    return RunResult(scenario.name, Path(out_dir) if out_dir is not None else None, arrays, metrics,
+                     scenario.steps, loop_seconds, total, guards, diagnostics, sampled)
+
+
+def write_diagnostics_csv(path: Path, rows: list[tuple[float, dict[str, Any]]]) -> Path:
+    """The sampled numeric diagnostics of the strategy: column t, then every numeric key (sorted);
+    a key missing from a row is left empty."""
+    keys = sorted({k for _, d in rows for k, v in d.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
+    lines = [",".join(["t", *keys])]
+    for t, d in rows:
+        cells = [repr(float(t))]
+        for k in keys:
+            v = d.get(k)
+            cells.append(repr(float(v)) if isinstance(v, (int, float)) and not isinstance(v, bool) else "")
+        lines.append(",".join(cells))
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return Path(path)

@@ -1,0 +1,223 @@
+"""``car report PATH [--out DIR]``: metrics and figures of a run, from its output folder or a bag.
+
+PATH is a run folder (``trajectory.csv`` and ``scenario.yaml``), a bag folder or a ``.mcap`` file.
+For a bag the trajectory comes from :func:`car_sim.bag.export.trajectory_from_bag`, and the
+reference from a ``scenario.yaml`` beside the bag folder (a run folder holds both).
+
+:func:`write_run_outputs` is the one writer of a run's outputs, shared by the headless runner and
+the ROS runner: ``trajectory.csv`` (t, x, y, theta, phi, v1, v2 at full float precision),
+``scenario.yaml`` (the resolved scenario), ``metrics.json`` and the PNG figures.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+COLUMNS = ("t", "x", "y", "theta", "phi", "v1", "v2")
+TRAJECTORY_CSV = "trajectory.csv"
+SCENARIO_YAML = "scenario.yaml"
+METRICS_JSON = "metrics.json"
+
+
+# -- trajectory.csv ------------------------------------------------------------------------------
+def write_trajectory_csv(path: Path, arrays: Mapping[str, Any]) -> Path:
+    """``arrays`` as CSV with the columns :data:`COLUMNS`, every float as its shortest exact repr."""
+    cols = [np.asarray(arrays[c], dtype=float).tolist() for c in COLUMNS]
+    lines = [",".join(COLUMNS)]
+    lines.extend(f"{a!r},{b!r},{c!r},{d!r},{e!r},{f!r},{g!r}" for a, b, c, d, e, f, g in zip(*cols))
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return Path(path)
+
+
+def read_trajectory_csv(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of a ``trajectory.csv`` (refuses files without the expected columns)."""
+    with open(path, encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+        if tuple(header) != COLUMNS:
+            raise ValueError(f"{path}: columns must be {','.join(COLUMNS)}, got {','.join(header)}")
+        data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    if data.size == 0:
+        raise ValueError(f"{path}: no rows")
+    return {c: data[:, i].copy() for i, c in enumerate(COLUMNS)}
+
+
+# -- scenario.yaml -------------------------------------------------------------------------------
+def scenario_data(scenario: Any) -> dict[str, Any]:
+    """The resolved scenario as a mapping that :func:`car_tools.scenario.parse_scenario` re-reads."""
+    data = dict(scenario.raw) if getattr(scenario, "raw", None) else {}
+    data["name"] = scenario.name
+    if "initial_state" not in data and "initial_chained" not in data:
+        data["initial_state"] = list(scenario.initial_state)
+    return data
+
+
+def write_scenario_yaml(path: Path, scenario: Any) -> Path:
+    text = "# resolved scenario of this run (overrides applied)\n" + yaml.safe_dump(
+        scenario_data(scenario), sort_keys=False, default_flow_style=None)
+    Path(path).write_text(text, encoding="utf-8")
+    return Path(path)
+
+
+def load_run_scenario(path: Path) -> Any:
+    from car_tools.scenario import parse_scenario
+
+    with open(path, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh) or {}
+    return parse_scenario(data, default_name=Path(path).parent.name)
+
+
+# -- the one writer -------------------------------------------------------------------------------
+def _finite_arrays(arrays: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    out = {c: np.asarray(arrays[c], dtype=float) for c in COLUMNS}
+    n = {c: v.size for c, v in out.items()}
+    if len(set(n.values())) != 1 or out["t"].size == 0:
+        raise ValueError(f"trajectory arrays must be non-empty and of equal length, got {n}")
+    out["theta"] = np.unwrap(out["theta"])
+    return out
+
+
+def build_run_reference(scenario: Any) -> Any:
+    """The reference of ``scenario``, exactly as the runs build it (trajectory sampled every control period)."""
+    from car_control.reference_builder import build_reference_from_spec
+
+    return build_reference_from_spec(scenario.reference, scenario.vehicle.wheelbase,
+                                     scenario.control_period, scenario.duration)
+
+
+def analyse(arrays: Mapping[str, np.ndarray], scenario: Any, reference: Any
+            ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(metrics, figure inputs) of a run; ``scenario`` may be None (inputs only)."""
+    from car_tools import metrics as M
+
+    t = arrays["t"]
+    if scenario is None:
+        m = M.json_safe({"duration": float(t[-1] - t[0]), "rows": int(t.size), "kind": None,
+                         "inputs": M.input_summary(arrays)})
+        return m, {"kind": None}
+    kind = scenario.reference.kind
+    wheelbase = scenario.vehicle.wheelbase
+    plot: dict[str, Any] = {"kind": kind, "wheelbase": wheelbase}
+    if kind == "trajectory":
+        ref = M.reference_states(reference, t, wheelbase)
+        m = M.run_metrics(arrays, kind, reference, wheelbase, ref_states=ref)
+        plot.update(ref_states=ref, err=M.tracking_errors(arrays, ref))
+    elif kind == "goal":
+        m = M.run_metrics(arrays, kind, reference, wheelbase)
+        goal = (reference.x, reference.y, reference.theta)
+        plot.update(goal=goal, err=M.goal_errors(arrays, goal))
+    else:
+        e = M.path_errors(arrays, reference)
+        m = M.json_safe({"duration": float(t[-1] - t[0]), "rows": int(t.size),
+                         **M.path_metrics(arrays, reference, errors=e)})
+        plot.update(err=e, path_xy=_path_xy(reference))
+    return m, plot
+
+
+def _path_xy(path: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    segments = getattr(path, "segments", None)
+    if segments is not None:
+        parts = [p for p in (_path_xy(seg) for seg in segments) if p is not None]
+        if not parts:
+            return None
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    for xs, ys in (("xs", "ys"), ("x", "y")):
+        if hasattr(path, xs) and hasattr(path, ys):
+            return np.asarray(getattr(path, xs), dtype=float), np.asarray(getattr(path, ys), dtype=float)
+    return None
+
+
+def write_run_outputs(out_dir: Path, arrays: Mapping[str, Any], scenario: Any, reference: Any = None, *,
+                      figures: bool = True, extra: Mapping[str, Any] | None = None,
+                      write_csv: bool = True) -> dict[str, Any]:
+    """Write ``trajectory.csv``, ``scenario.yaml``, ``metrics.json`` and (``figures``) the PNGs of a
+    run into ``out_dir``; returns the metrics. ``reference`` defaults to the scenario's, built as
+    the runs build it; ``extra`` (JSON-friendly) is stored under ``metrics["run"]``."""
+    from car_tools.metrics import json_safe
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    arrays = _finite_arrays(arrays)
+    if scenario is not None and reference is None:
+        reference = build_run_reference(scenario)
+    metrics, plot = analyse(arrays, scenario, reference)
+    if extra:
+        metrics["run"] = json_safe(dict(extra))
+    if write_csv:
+        write_trajectory_csv(out_dir / TRAJECTORY_CSV, arrays)
+    if scenario is not None:
+        write_scenario_yaml(out_dir / SCENARIO_YAML, scenario)
+    files = []
+    if figures:
+        files = _figures(out_dir, arrays, scenario, plot)
+    metrics["files"] = sorted([TRAJECTORY_CSV] * write_csv + [SCENARIO_YAML] * (scenario is not None)
+                              + [METRICS_JSON] + [p.name for p in files])
+    (out_dir / METRICS_JSON).write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return metrics
+
+
+def _figures(out_dir: Path, arrays: Mapping[str, np.ndarray], scenario: Any, plot: Mapping[str, Any]) -> list[Path]:
+    from car_tools import figures as F
+
+    if scenario is None:
+        wheelbase = 1.0
+        return [F.plot_motion(out_dir / "motion.png", arrays, wheelbase, "cartesian motion"),
+                F.plot_inputs(out_dir / "inputs.png", arrays, None, "inputs")]
+    return F.write_figures(out_dir, arrays, plot["kind"], plot["wheelbase"], scenario.name,
+                           ref_states=plot.get("ref_states"), err=plot.get("err"), goal=plot.get("goal"),
+                           path_xy=plot.get("path_xy"))
+
+
+# -- car report ----------------------------------------------------------------------------------
+def _bag_scenario(bag: Path) -> Path | None:
+    """A scenario.yaml in the bag folder or beside it."""
+    folder = bag.parent if bag.suffix == ".mcap" else bag
+    for candidate in (folder / SCENARIO_YAML, folder.parent / SCENARIO_YAML):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def load_run(path: Path) -> tuple[dict[str, np.ndarray], Any, Path]:
+    """(arrays, scenario or None, default output folder) of a run folder, bag folder or .mcap file."""
+    path = Path(path)
+    if path.is_dir() and (path / TRAJECTORY_CSV).is_file():
+        scenario_file = path / SCENARIO_YAML
+        scenario = load_run_scenario(scenario_file) if scenario_file.is_file() else None
+        return read_trajectory_csv(path / TRAJECTORY_CSV), scenario, path
+    if path.suffix == ".mcap" or (path.is_dir() and (any(path.glob("*.mcap")) or (path / "metadata.yaml").is_file())):
+        from car_sim.bag.export import trajectory_from_bag
+
+        arrays = {k: np.asarray(v, dtype=float) for k, v in trajectory_from_bag(path).items()}
+        scenario_file = _bag_scenario(path)
+        scenario = load_run_scenario(scenario_file) if scenario_file else None
+        folder = path.parent if path.suffix == ".mcap" else path
+        return arrays, scenario, folder.parent
+    raise ValueError(f"{path}: not a run folder (trajectory.csv), a bag folder or an .mcap file")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("path", type=Path, help="run folder, bag folder or .mcap file")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output folder (default: the run folder, or the folder holding the bag)")
+    parser.add_argument("--no-figures", action="store_true", help="metrics only")
+
+
+def run(args: argparse.Namespace) -> int:
+    from car_tools.metrics import summary_line
+
+    arrays, scenario, default_out = load_run(args.path)
+    out = args.out or default_out
+    from_csv = Path(args.path).is_dir() and (Path(args.path) / TRAJECTORY_CSV).is_file()
+    same_folder = from_csv and Path(out).resolve() == Path(args.path).resolve()
+    if scenario is None:
+        print(f"car report: no scenario.yaml found for {args.path}: reporting the inputs only")
+    metrics = write_run_outputs(out, arrays, scenario, figures=not args.no_figures, write_csv=not same_folder)
+    print(f"car report: wrote {', '.join(metrics['files'])} to {out}")
+    print(f"  {summary_line(metrics)}")
+    return 0
+

@@ -1,0 +1,65 @@
+"""``car run SCENARIO [--out DIR] [--set key=value ...] [--headless] [--no-figures]``: run one scenario.
+
+By default the run goes through ROS (simulator, planner, controller and recorder as separate
+processes, :func:`car_tools.ros_run.run_ros`); ``--headless`` runs the same closed loop in-process
+(:func:`car_tools.headless.run_headless`). Either way the outputs (trajectory.csv, metrics.json,
+scenario.yaml, figures) land in ``--out`` (default ``runs/<scenario name>``).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import time
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="scenario name (config/scenarios/<name>.yaml) or path to a YAML file")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario name>)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario entry by its dotted key, e.g. strategy.gains.lambda1=3")
+    parser.add_argument("--headless", action="store_true", help="run in-process without ROS")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--progress", action="store_true", help="print the sim time as the run goes (headless)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from car_tools.metrics import summary_line
+    from car_tools.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    out_dir = args.out if args.out is not None else Path("runs") / scenario.name
+    start = time.perf_counter()
+    if args.headless:
+        from car_tools.headless import run_headless
+
+        result = run_headless(scenario, out_dir, figures=not args.no_figures, progress=args.progress)
+        metrics = result.metrics
+        print(f"car run: {scenario.name} headless, {result.steps} steps in {result.loop_seconds:.2f} s "
+              f"(total {result.total_seconds:.2f} s)")
+    else:
+        try:
+            ros_run = importlib.import_module("car_tools.ros_run")
+        except ModuleNotFoundError as exc:
+            if exc.name != "car_tools.ros_run":
+                raise
+            print("car run: ROS runs are not available yet (car_tools/ros_run.py is missing); use --headless")
+            return 2
+        outcome = ros_run.run_ros(scenario, out_dir, args)
+        if isinstance(outcome, int) and outcome != 0:
+            return outcome
+        metrics = outcome if isinstance(outcome, dict) else _read_metrics(out_dir)
+        print(f"car run: {scenario.name} over ROS in {time.perf_counter() - start:.2f} s")
+    print(f"car run: outputs in {out_dir}")
+    if metrics:
+        print(f"  {summary_line(metrics)}")
+    return 0
+
+
+def _read_metrics(out_dir: Path) -> dict | None:
+    import json
+
+    path = Path(out_dir) / "metrics.json"
+    if not path.is_file():
+        return None
+    return json.loads(path.read_text(encoding="utf-8"))
