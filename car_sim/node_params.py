@@ -39,7 +39,7 @@ def finite_list(n: int) -> Callable[[Any], bool]:
     return lambda x: len(x) == n and all(isinstance(v, (int, float)) and math.isfinite(v) for v in x)
 
 
-def _descriptor(p: Param) -> ParameterDescriptor:
+def descriptor(p: Param) -> ParameterDescriptor:
     # The valid range is stated in the description and checked by check_value (rclpy's own range
     # check would refuse with a less helpful message and no way to accept an int for a float).
     text = p.description + (f" Valid: {p.valid}." if p.valid else "")
@@ -67,7 +67,7 @@ def declare(node, table: Sequence[Param]) -> dict[str, Any]:
     """Declare every parameter of ``table`` on ``node``; returns the values, validated."""
     values: dict[str, Any] = {}
     for p in table:
-        node.declare_parameter(p.name, p.default, _descriptor(p))
+        node.declare_parameter(p.name, p.default, descriptor(p))
         value = node.get_parameter(p.name).value
         value = coerce(p, value)
         problem = check_value(p, value)

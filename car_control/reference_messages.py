@@ -1,0 +1,248 @@
+"""Conversions between the planner's references and their ROS messages (packing only, no math).
+
+The three reference topics of design.md, each latched (TRANSIENT_LOCAL):
+
+``reference_trajectory`` (trajectory_msgs/MultiDOFJointTrajectory) <-> :class:`SampledTrajectory`
+    - ``joint_names = ["base_link"]``; ``header.frame_id = "odom"``;
+      ``header.stamp`` = the trajectory's start time (``start_time_ns``, sim time);
+    - one point per sample ``i``: ``time_from_start = times_ns[i]`` (exact integer ns),
+      ``transforms[0]`` = translation ``(x, y, 0)`` and rotation = yaw ``theta`` as a quaternion,
+      ``velocities[0]``: ``linear.x = dx``, ``linear.y = dy``, ``angular.z = dtheta``,
+      ``accelerations[0]``: ``linear.x = ddx``, ``linear.y = ddy``, ``angular.z = ddtheta``.
+    - Direction rule (the message has no field for it): ``theta`` is the *car's* heading (22),
+      so where a backward trajectory (v < 0 in (21)) moves, its heading is opposite to its
+      velocity. The receiver takes the FIRST sample whose velocity along the heading
+      ``cos(theta) dx + sin(theta) dy`` exceeds 1e-9 m/s in size and reads ``direction = -1`` if
+      it is negative, else ``+1`` (a cusp trajectory starts in its declared direction); a
+      trajectory that never moves is read as forward (at rest the direction has no effect on the
+      reference, since the heading is carried).
+    - Heading on the wire is a quaternion, so it arrives as ``quaternion_to_yaw`` in (-pi, pi]:
+      exact (to ~1e-16) for headings already in that range, as the trajectory table stores them
+      ((22) via ``atan2``); a heading outside it comes back wrapped (the same angle). Every other
+      array is carried bit-exactly (float64 fields, integer nanoseconds).
+
+``reference_path`` (nav_msgs/Path) <-> path points ``(xs, ys)``
+    - ``header.frame_id = "odom"``, ``header.stamp`` = the given stamp (the planner uses the start
+      time); every pose carries the same header, position ``(x_i, y_i, 0)`` and the yaw of the
+      chord tangent (central differences; for display only, the receiver uses positions only).
+    - The receiver rebuilds the path from the positions exactly as the headless run does
+      (:func:`path_from_points`).
+
+``goal_pose`` (geometry_msgs/PoseStamped) <-> :class:`Goal`: position ``(x, y)``, yaw ``theta``.
+
+Parsers never raise: they return ``(value, "")`` or ``(None, reason)`` for an empty, non-finite,
+non-monotonic or otherwise malformed message, so a node can drop it, count it and carry on.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import PoseStamped, Transform, Twist
+from nav_msgs.msg import Path
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from car_control.reference_types import Goal
+from car_sim.frames import quaternion_to_yaw, yaw_to_quaternion
+from car_sim.ros_messages import ns_to_time, time_to_ns
+
+BASE_JOINT = "base_link"
+FRAME_ID = "odom"
+#: Field names of the float64 sample arrays of a trajectory, in wire order.
+TRAJECTORY_ARRAYS = ("x", "y", "theta", "dx", "dy", "dtheta", "ddx", "ddy", "ddtheta")
+
+
+# --------------------------------------------------------------------------- trajectory
+def trajectory_to_msg(trajectory: Any, frame_id: str = FRAME_ID) -> MultiDOFJointTrajectory:
+    """Pack a sampled trajectory (arrays ``times_ns``, ``x`` ... ``ddtheta``, ``start_time_ns``)."""
+    msg = MultiDOFJointTrajectory()
+    msg.header.stamp = ns_to_time(int(trajectory.start_time_ns))
+    msg.header.frame_id = frame_id
+    msg.joint_names = [BASE_JOINT]
+    times = [int(t) for t in np.asarray(trajectory.times_ns, dtype=np.int64).tolist()]
+    cols = [np.asarray(getattr(trajectory, name), dtype=np.float64).tolist() for name in TRAJECTORY_ARRAYS]
+    points = []
+    for t, x, y, theta, dx, dy, dtheta, ddx, ddy, ddtheta in zip(times, *cols):
+        pose = Transform()
+        pose.translation.x, pose.translation.y = x, y
+        q = pose.rotation
+        q.x, q.y, q.z, q.w = yaw_to_quaternion(theta)
+        velocity = Twist()
+        velocity.linear.x, velocity.linear.y, velocity.angular.z = dx, dy, dtheta
+        acceleration = Twist()
+        acceleration.linear.x, acceleration.linear.y, acceleration.angular.z = ddx, ddy, ddtheta
+        point = MultiDOFJointTrajectoryPoint(transforms=[pose], velocities=[velocity],
+                                             accelerations=[acceleration])
+        point.time_from_start = Duration(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
+        points.append(point)
+    msg.points = points
+    return msg
+
+
+def infer_direction(theta: np.ndarray, dx: np.ndarray, dy: np.ndarray, threshold: float = 1e-9) -> int:
+    """+1 forward, -1 backward: the sign of the velocity along the heading at the first sample
+    where it exceeds ``threshold`` (m/s) in size; +1 if there is none (see the module docstring)."""
+    along = np.cos(theta) * dx + np.sin(theta) * dy
+    moving = np.abs(along) > threshold
+    if not moving.any():
+        return 1
+    return -1 if along[int(np.argmax(moving))] < 0.0 else 1
+
+
+def trajectory_arrays_from_msg(msg: MultiDOFJointTrajectory) -> tuple[dict[str, Any] | None, str]:
+    """The trajectory's arrays (``times_ns``, ``x`` ... ``ddtheta``, ``start_time_ns``,
+    ``direction``) from a message, or ``(None, reason)``."""
+    try:
+        names = list(msg.joint_names)
+        if BASE_JOINT not in names:
+            return None, f"joint_names must include {BASE_JOINT!r}, got {names}"
+        j = names.index(BASE_JOINT)
+        points = msg.points
+        n = len(points)
+        if n == 0:
+            return None, "trajectory has no points"
+        times = np.empty(n, dtype=np.int64)
+        data = np.empty((n, 9), dtype=np.float64)  # x, y, qx, qy, qz, qw, dx, dy, dtheta
+        accel = np.empty((n, 3), dtype=np.float64)
+        for i, p in enumerate(points):
+            if len(p.transforms) <= j or len(p.velocities) <= j or len(p.accelerations) <= j:
+                return None, f"point {i} lacks transforms/velocities/accelerations for {BASE_JOINT!r}"
+            tr, v, a = p.transforms[j], p.velocities[j], p.accelerations[j]
+            d = p.time_from_start
+            times[i] = int(d.sec) * 1_000_000_000 + int(d.nanosec)
+            q = tr.rotation
+            data[i] = (tr.translation.x, tr.translation.y, q.x, q.y, q.z, q.w,
+                       v.linear.x, v.linear.y, v.angular.z)
+            accel[i] = (a.linear.x, a.linear.y, a.angular.z)
+        bad = ~(np.all(np.isfinite(data), axis=1) & np.all(np.isfinite(accel), axis=1))
+        if bad.any():
+            return None, f"non-finite value at point {int(np.argmax(bad))}"
+        if n > 1 and not np.all(np.diff(times) > 0):
+            i = int(np.argmax(np.diff(times) <= 0)) + 1
+            return None, f"time_from_start not strictly increasing at point {i}"
+        zero_q = np.all(data[:, 2:6] == 0.0, axis=1)
+        if zero_q.any():
+            return None, f"zero quaternion at point {int(np.argmax(zero_q))}"
+        qx, qy, qz, qw = data[:, 2], data[:, 3], data[:, 4], data[:, 5]
+        # quaternion_to_yaw, vectorised (same formula as car_sim.frames): theta in (-pi, pi].
+        theta = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        arrays: dict[str, Any] = {
+            "times_ns": times,
+            "x": data[:, 0].copy(), "y": data[:, 1].copy(), "theta": theta,
+            "dx": data[:, 6].copy(), "dy": data[:, 7].copy(), "dtheta": data[:, 8].copy(),
+            "ddx": accel[:, 0].copy(), "ddy": accel[:, 1].copy(), "ddtheta": accel[:, 2].copy(),
+            "start_time_ns": time_to_ns(msg.header.stamp),
+        }
+        arrays["direction"] = infer_direction(theta, arrays["dx"], arrays["dy"])
+        return arrays, ""
+    except Exception as exc:  # noqa: BLE001 - a parser never raises
+        return None, f"malformed trajectory: {exc}"
+
+
+def msg_to_trajectory(msg: MultiDOFJointTrajectory) -> tuple[Any | None, str]:
+    """A :class:`car_control.references.SampledTrajectory` from a message, or ``(None, reason)``."""
+    arrays, reason = trajectory_arrays_from_msg(msg)
+    if arrays is None:
+        return None, reason
+    try:
+        from car_control.references import SampledTrajectory
+
+        return SampledTrajectory(**arrays), ""
+    except Exception as exc:  # noqa: BLE001 - refused by the trajectory's own checks
+        return None, f"trajectory refused: {exc}"
+
+
+# --------------------------------------------------------------------------- path
+def path_to_msg(xs: Sequence[float], ys: Sequence[float], stamp_ns: int = 0,
+                frame_id: str = FRAME_ID) -> Path:
+    """Pack path points; each pose's yaw is the direction of the chord through its neighbours."""
+    x = np.asarray(xs, dtype=np.float64)
+    y = np.asarray(ys, dtype=np.float64)
+    msg = Path()
+    msg.header.stamp = ns_to_time(int(stamp_ns))
+    msg.header.frame_id = frame_id
+    n = len(x)
+    if n == 0:
+        return msg
+    if n > 1:
+        ix = np.arange(n)
+        ahead, behind = np.minimum(ix + 1, n - 1), np.maximum(ix - 1, 0)
+        yaw = np.arctan2(y[ahead] - y[behind], x[ahead] - x[behind]).tolist()
+    else:
+        yaw = [0.0]
+    poses = []
+    for px, py, a in zip(x.tolist(), y.tolist(), yaw):
+        pose = PoseStamped()
+        pose.header = msg.header
+        pose.pose.position.x, pose.pose.position.y = px, py
+        q = pose.pose.orientation
+        q.x, q.y, q.z, q.w = yaw_to_quaternion(a)
+        poses.append(pose)
+    msg.poses = poses
+    return msg
+
+
+def msg_to_path_points(msg: Path, min_points: int = 2) -> tuple[tuple[list[float], list[float]] | None, str]:
+    """The path's points ``(xs, ys)`` from a message, or ``(None, reason)``."""
+    try:
+        n = len(msg.poses)
+        if n < min_points:
+            return None, f"path has {n} poses, needs at least {min_points}"
+        xs = [0.0] * n
+        ys = [0.0] * n
+        for i, ps in enumerate(msg.poses):
+            p = ps.pose.position
+            px, py = float(p.x), float(p.y)
+            if not (math.isfinite(px) and math.isfinite(py)):
+                return None, f"non-finite position at pose {i}"
+            xs[i], ys[i] = px, py
+        return (xs, ys), ""
+    except Exception as exc:  # noqa: BLE001
+        return None, f"malformed path: {exc}"
+
+
+def path_from_points(xs: Sequence[float], ys: Sequence[float]) -> Any:
+    """The path object a strategy follows, built from points exactly as the headless run builds it
+    (:func:`car_control.reference_builder.path_from_points`: a ``SampledPath``, or a
+    ``PathSequence`` when the points reverse direction)."""
+    from car_control.reference_builder import path_from_points as build
+
+    return build(xs, ys)
+
+
+def msg_to_path(msg: Path) -> tuple[Any | None, str]:
+    """The rebuilt path object (see :func:`path_from_points`) or ``(None, reason)``."""
+    points, reason = msg_to_path_points(msg)
+    if points is None:
+        return None, reason
+    try:
+        return path_from_points(*points), ""
+    except Exception as exc:  # noqa: BLE001
+        return None, f"path refused: {exc}"
+
+
+# --------------------------------------------------------------------------- goal
+def goal_to_msg(goal: Goal, stamp_ns: int = 0, frame_id: str = FRAME_ID) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.stamp = ns_to_time(int(stamp_ns))
+    msg.header.frame_id = frame_id
+    msg.pose.position.x, msg.pose.position.y = float(goal.x), float(goal.y)
+    q = msg.pose.orientation
+    q.x, q.y, q.z, q.w = yaw_to_quaternion(float(goal.theta))
+    return msg
+
+
+def msg_to_goal(msg: PoseStamped) -> tuple[Goal | None, str]:
+    """A :class:`Goal` from a pose (yaw in (-pi, pi]), or ``(None, reason)``."""
+    try:
+        p, q = msg.pose.position, msg.pose.orientation
+        values = [float(v) for v in (p.x, p.y, q.x, q.y, q.z, q.w)]
+        if not all(math.isfinite(v) for v in values):
+            return None, "non-finite goal pose"
+        if q.x == q.y == q.z == q.w == 0.0:
+            return None, "zero quaternion"
+        return Goal(values[0], values[1], quaternion_to_yaw(*values[2:])), ""
+    except Exception as exc:  # noqa: BLE001
+        return None, f"malformed goal: {exc}"

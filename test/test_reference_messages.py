@@ -1,0 +1,153 @@
+"""Round trips of the reference messages (lossless) and refusal of malformed ones (no ROS graph)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+
+from car_control import reference_messages as rm
+from car_control.reference_builder import build_reference, path_points
+from car_control.reference_types import Goal
+from car_control.references import SampledTrajectory
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+COLUMNS = ("x", "y", "theta", "dx", "dy", "dtheta", "ddx", "ddy", "ddtheta")
+
+
+def _wire(msg):
+    """The message as a subscriber gets it (serialised and back)."""
+    return deserialize_message(serialize_message(msg), type(msg))
+
+
+def _trajectory(curve="sinusoid", direction="forward", start_time=0.5, duration=3.0, period=0.001):
+    return build_reference("trajectory", curve, {}, start_time, direction, wheelbase=1.0,
+                           sample_period=period, duration=duration)
+
+
+@pytest.mark.parametrize("curve,direction", [("sinusoid", "forward"), ("circle", "backward"),
+                                             ("eight", "forward"), ("cusp", "backward"), ("line", "backward")])
+def test_trajectory_round_trip_is_lossless(curve, direction):
+    traj = _trajectory(curve, direction)
+    msg = rm.trajectory_to_msg(traj)
+    assert msg.header.frame_id == "odom" and list(msg.joint_names) == ["base_link"]
+    assert rm.time_to_ns(msg.header.stamp) == traj.start_time_ns == 500_000_000
+    back, reason = rm.msg_to_trajectory(_wire(msg))
+    assert reason == "" and isinstance(back, SampledTrajectory)
+    assert np.array_equal(back.times_ns, traj.times_ns) and back.times_ns.dtype == np.int64
+    assert back.start_time_ns == traj.start_time_ns
+    assert back.direction == traj.direction == (1 if direction == "forward" else -1)
+    for name in COLUMNS:
+        tol = 1e-15 if name == "theta" else 0.0  # theta travels as a quaternion
+        np.testing.assert_allclose(getattr(back, name), getattr(traj, name), rtol=0, atol=tol, err_msg=name)
+    # What the controller samples is what the headless run samples.
+    for t in np.linspace(0.0, 4.0, 301):
+        a, b = traj.sample(float(t)), back.sample(float(t))
+        assert a.direction == b.direction
+        for f in ("x", "y", "dx", "dy", "ddx", "ddy", "dddx", "dddy", "theta"):
+            assert abs(getattr(a, f) - getattr(b, f)) <= 1e-12, (t, f)
+
+
+def test_trajectory_fields_are_packed_as_documented():
+    traj = SampledTrajectory([0, 1_000_000, 2_500_000], [1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [0.1, 0.2, 0.3],
+                             [7.0, 8.0, 9.0], [1.5, 2.5, 3.5], [0.01, 0.02, 0.03], [-1.0, -2.0, -3.0],
+                             [-4.0, -5.0, -6.0], [0.5, 0.6, 0.7], start_time_ns=3_000_000_123)
+    msg = rm.trajectory_to_msg(traj)
+    p = msg.points[2]
+    assert (p.time_from_start.sec, p.time_from_start.nanosec) == (0, 2_500_000)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (3, 123)
+    tr, v, a = p.transforms[0], p.velocities[0], p.accelerations[0]
+    assert (tr.translation.x, tr.translation.y, tr.translation.z) == (3.0, 6.0, 0.0)
+    assert math.isclose(2 * math.atan2(tr.rotation.z, tr.rotation.w), 0.3, abs_tol=1e-15)
+    assert (v.linear.x, v.linear.y, v.angular.z) == (9.0, 3.5, 0.03)
+    assert (a.linear.x, a.linear.y, a.angular.z) == (-3.0, -6.0, 0.7)
+
+
+def test_direction_rule_first_moving_sample():
+    # heading opposite to the velocity at the first moving sample: backward
+    theta = np.array([0.0, math.pi, math.pi])
+    assert rm.infer_direction(theta, np.array([0.0, 1.0, 1.0]), np.zeros(3)) == -1
+    assert rm.infer_direction(np.zeros(3), np.array([0.0, 1.0, -1.0]), np.zeros(3)) == 1
+    assert rm.infer_direction(np.zeros(3), np.zeros(3), np.zeros(3)) == 1  # never moves: forward
+
+
+def _bad_trajectory_msgs():
+    base = rm.trajectory_to_msg(_trajectory(duration=0.505, period=0.001))
+    empty = MultiDOFJointTrajectory(joint_names=["base_link"])
+    yield "empty", empty, "no points"
+    m = _wire(base)
+    m.points[2].transforms[0].translation.x = float("nan")
+    yield "nan", m, "non-finite value at point 2"
+    m = _wire(base)
+    m.points[3].accelerations[0].angular.z = float("inf")
+    yield "inf", m, "non-finite value at point 3"
+    m = _wire(base)
+    m.points[4].time_from_start = m.points[3].time_from_start
+    yield "repeated time", m, "not strictly increasing at point 4"
+    m = _wire(base)
+    m.points[1].time_from_start.sec = 7
+    yield "non-monotonic", m, "not strictly increasing at point 2"
+    m = _wire(base)
+    m.joint_names = ["wheel"]
+    yield "joint name", m, "base_link"
+    m = _wire(base)
+    m.points[0].velocities = []
+    yield "no velocities", m, "point 0 lacks"
+    m = _wire(base)
+    q = m.points[1].transforms[0].rotation
+    q.x = q.y = q.z = q.w = 0.0
+    yield "zero quaternion", m, "zero quaternion at point 1"
+
+
+@pytest.mark.parametrize("label,msg,expected", list(_bad_trajectory_msgs()), ids=lambda v: v if isinstance(v, str) else "")
+def test_malformed_trajectory_refused_with_reason(label, msg, expected):
+    value, reason = rm.msg_to_trajectory(msg)
+    assert value is None
+    assert expected in reason, reason
+
+
+def test_path_round_trip_and_rebuild_match_headless():
+    from car_control.curves import make_curve
+
+    headless = build_reference("path", "circle", {"radius": 2.0}, 0.0, "forward", wheelbase=1.0,
+                               sample_period=0.001, duration=5.0)
+    xs, ys = path_points(make_curve("circle", {"radius": 2.0}, "forward"), 5.0)
+    msg = rm.path_to_msg(xs, ys, stamp_ns=1_500_000_000)
+    assert msg.header.frame_id == "odom" and len(msg.poses) == len(xs)
+    # pose yaw = tangent: the circle starts heading along +x
+    q = msg.poses[0].pose.orientation
+    assert abs(2 * math.atan2(q.z, q.w)) < 1e-2
+    points, reason = rm.msg_to_path_points(_wire(msg))
+    assert reason == "" and points == (xs, ys)  # bit-exact
+    path, reason = rm.msg_to_path(_wire(msg))
+    assert reason == ""
+    for name in ("s", "x", "y", "theta", "c", "dc", "ddc"):
+        assert getattr(path, name) == getattr(headless, name), name
+
+
+def test_malformed_path_refused():
+    assert rm.msg_to_path(Path())[1].startswith("path has 0 poses")
+    msg = rm.path_to_msg([0.0, 1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 0.0])
+    msg.poses[2].pose.position.y = float("nan")
+    value, reason = rm.msg_to_path(msg)
+    assert value is None and "non-finite position at pose 2" in reason
+    # a path the fitter refuses (all points the same) is refused with its reason, not raised
+    value, reason = rm.msg_to_path(rm.path_to_msg([1.0] * 8, [2.0] * 8))
+    assert value is None and reason.startswith("path refused: "), reason
+
+
+def test_goal_round_trip_and_refusals():
+    goal = Goal(1.25, -2.5, 3.0)
+    msg = rm.goal_to_msg(goal, stamp_ns=42)
+    assert msg.header.frame_id == "odom" and msg.header.stamp.nanosec == 42
+    back, reason = rm.msg_to_goal(_wire(msg))
+    assert reason == "" and (back.x, back.y) == (1.25, -2.5) and abs(back.theta - 3.0) < 1e-15
+    bad = PoseStamped()
+    bad.pose.orientation.w = 0.0
+    assert rm.msg_to_goal(bad) == (None, "zero quaternion")
+    bad = rm.goal_to_msg(goal)
+    bad.pose.position.x = float("nan")
+    assert rm.msg_to_goal(bad) == (None, "non-finite goal pose")
