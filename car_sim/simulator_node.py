@@ -68,7 +68,9 @@ PARAMETERS = [
           lambda x: isinstance(x, float) and 0 < x <= 100),
     Param("republish_period", 0.2, "Lockstep: re-publish the state while waiting for a command, wall s.",
           "> 0 s", positive),
-    Param("wait_for_subscribers", 0, "Lockstep: wait until odom has this many subscribers before t=0.",
+    Param("wait_for_subscribers", 0, "Lockstep: before t=0, wait until odom, joint_states and /clock have this "
+          "many subscribers each, drive_cmd a publisher, and drive_cmd this many subscribers counting the "
+          "simulator itself (so a recorder is listening to the commands too).",
           "an integer >= 0", lambda x: isinstance(x, int) and x >= 0),
     Param("wheel_radius", 0.3, "Rear wheel radius, for joint_states, m.", "> 0 m", positive),
     Param("profile", "ideal", "Actuator and sensing profile: ideal (the chapter) or realistic (all on).",
@@ -141,6 +143,7 @@ class SimulatorNode(Node):
         self.create_timer(1.0, self.publish_diagnostics)
 
         self._last_publish_wall = 0.0
+        self._first_publish_wall: float | None = None
         self._odom: Odometry | None = None
         self._started = False
         if self.p["mode"] == REALTIME:
@@ -163,6 +166,8 @@ class SimulatorNode(Node):
         self.odom_pub.publish(self._odom)
         self.joint_pub.publish(make_joint_states(t, m, self.wheel_rate_per_speed))
         self._last_publish_wall = time.monotonic()
+        if self._first_publish_wall is None:
+            self._first_publish_wall = self._last_publish_wall
 
     def publish_diagnostics(self) -> None:
         c = self.core
@@ -184,13 +189,21 @@ class SimulatorNode(Node):
         if self.finished:
             return
         if not self._started:
-            if self.odom_pub.get_subscription_count() < self.p["wait_for_subscribers"]:
+            if not self._subscribers_ready():
                 return
             self._started = True
             self.publish_state()
             return
         if self.core.awaiting_command and time.monotonic() - self._last_publish_wall >= self.p["republish_period"]:
             self.publish_state()
+
+    def _subscribers_ready(self) -> bool:
+        n = self.p["wait_for_subscribers"]
+        if n == 0:
+            return True
+        state_ok = all(pub.get_subscription_count() >= n for pub in (self.odom_pub, self.joint_pub, self.clock_pub))
+        cmd_ok = self.drive_sub.get_publisher_count() >= 1 and self.count_subscribers("drive_cmd") >= n
+        return state_ok and cmd_ok
 
     def _after_command(self) -> None:
         if self.end_ns and self.core.time_ns >= self.end_ns:
@@ -253,7 +266,10 @@ class SimulatorNode(Node):
     def finish(self) -> None:
         self.finished = True
         self.publish_diagnostics()
-        self.get_logger().info(f"finished at t={self.core.time_ns * 1e-9:.6f} s after {self.core.steps} steps")
+        wall = time.monotonic() - self._first_publish_wall if self._first_publish_wall else 0.0
+        rate = self.core.steps / wall if wall > 0 else 0.0
+        self.get_logger().info(f"finished at t={self.core.time_ns * 1e-9:.6f} s after {self.core.steps} steps "
+                               f"in {wall:.3f} s wall ({rate:.1f} steps/s)")
 
 
 def main(argv: list[str] | None = None) -> int:

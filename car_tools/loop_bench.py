@@ -90,6 +90,7 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
     from car_sim.fast_wait import SubscriptionPoller
@@ -121,6 +122,9 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
 
     subs = [node.create_subscription(Odometry, "odom", on_state, qos),
             node.create_subscription(JointState, "joint_states", on_state, qos)]
+    # A /clock listener like every use_sim_time node has (serviced off the hot path).
+    node.create_subscription(Clock, "/clock", lambda msg: None,
+                             QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     poller = SubscriptionPoller(node, subs, executor)

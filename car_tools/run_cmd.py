@@ -21,6 +21,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--headless", action="store_true", help="run in-process without ROS")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--progress", action="store_true", help="print the sim time as the run goes (headless)")
+    ros = parser.add_argument_group("ROS runs")
+    ros.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                     help="simulator stepping (default lockstep: deterministic, as fast as the loop allows)")
+    ros.add_argument("--domain-id", type=int, default=None,
+                     help="ROS_DOMAIN_ID for the run's processes (default: the environment's)")
+    ros.add_argument("--timeout", type=float, default=None,
+                     help="give up after this many wall seconds (default max(120, 60 x duration))")
+    ros.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,0 +1,158 @@
+"""``car bench``: how fast the ROS loop runs, measured against a bare rclpy ping-pong in the same run.
+
+Prints (all measured now, on this machine):
+1. the bare rclpy ping-pong rate between two processes (round trips/s);
+2. the lockstep loop of the simulator against a trivial echo controller (steps/s) and its ratio
+   to the ping-pong (issue goal: >= 0.6);
+3. the full lockstep loop (simulator, planner, controller, recorder) on a chapter scenario at
+   1 kHz control: steps/s, real-time factor, and its ratio to the ping-pong;
+4. realtime mode at 100 Hz: the achieved state rate, the 99th percentile of the period jitter,
+   and of the odom-to-command latency (seen by a separate observer process... this one).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", default="fig05_approxlin_sinusoid",
+                        help="chapter scenario for the full loop (default %(default)s)")
+    parser.add_argument("--duration", type=float, default=5.0, help="sim seconds of the full loop run")
+    parser.add_argument("--echo-steps", type=int, default=5000, help="steps of the echo-controller loop")
+    parser.add_argument("--realtime-seconds", type=float, default=10.0, help="wall seconds of the realtime run")
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: env or 57)")
+    parser.add_argument("--skip", action="append", default=[], choices=("echo", "full", "realtime"),
+                        help="skip a part")
+
+
+def _sim_rate_from_log(log: Path) -> tuple[int, float]:
+    text = log.read_text(errors="replace")
+    m = re.search(r"after (\d+) steps in ([0-9.]+) s wall", text)
+    if not m:
+        raise RuntimeError(f"no loop summary in {log}")
+    return int(m.group(1)), float(m.group(2))
+
+
+def full_loop(scenario_name: str, duration: float, domain: int) -> dict:
+    from car_tools.ros_run import run_ros
+    from car_tools.scenario import load_scenario
+
+    scenario = load_scenario(scenario_name, [f"duration={duration}", "control_period=0.001"])
+    out = Path(tempfile.mkdtemp(prefix="car_bench_"))
+    args = argparse.Namespace(mode="lockstep", domain_id=domain, no_figures=True, quiet=True, timeout=None)
+    run_ros(scenario, out, args)
+    steps, wall = _sim_rate_from_log(out / "logs" / "simulator.log")
+    return {"steps": steps, "wall_s": wall, "steps_per_s": steps / wall, "real_time_factor": steps * 0.001 / wall,
+            "out": str(out)}
+
+
+def realtime_loop(seconds: float, processes) -> dict:
+    """Simulator and controller in realtime at 100 Hz; this process observes odom and drive_cmd."""
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    from car_sim.ros_messages import time_to_ns
+    from car_tools.ros_run import controller_args, planner_args
+    from car_tools.scenario import load_scenario
+
+    scenario = load_scenario("fig05_approxlin_sinusoid", ["control_period=0.01", f"duration={seconds + 5}"])
+    processes.start_node("planner", planner_args(scenario))
+    processes.start_node("controller", controller_args(scenario, "realtime"))
+    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "control_period:=0.01",
+                                       "-p", f"initial_state:={list(scenario.initial_state)}",
+                                       "-p", f"duration:={seconds + 5}"])
+    node = rclpy.create_node("bench_observer")
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    odom_arrival: dict[int, float] = {}
+    odom_times: list[float] = []
+    latencies: list[float] = []
+
+    def on_odom(msg):
+        now = time.perf_counter()
+        odom_times.append(now)
+        odom_arrival[time_to_ns(msg.header.stamp)] = now
+
+    def on_cmd(msg):
+        now = time.perf_counter()
+        t = odom_arrival.pop(time_to_ns(msg.header.stamp), None)
+        if t is not None:
+            latencies.append(now - t)
+
+    node.create_subscription(Odometry, "odom", on_odom, qos)
+    node.create_subscription(JointState, "drive_cmd", on_cmd, qos)
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    # warm-up: wait for the loop to run, then measure for `seconds`
+    deadline = time.monotonic() + 30
+    while len(latencies) < 50 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    odom_times.clear()
+    latencies.clear()
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.01)
+    executor.remove_node(node)
+    node.destroy_node()
+    if len(odom_times) < 10:
+        raise RuntimeError("realtime loop: too few states observed")
+    periods = np.diff(np.array(odom_times))
+    jitter = np.abs(periods - 0.01)
+    return {"rate_hz": (len(odom_times) - 1) / (odom_times[-1] - odom_times[0]),
+            "jitter_p99_ms": float(np.percentile(jitter, 99) * 1e3),
+            "latency_p99_ms": float(np.percentile(latencies, 99) * 1e3) if latencies else float("nan"),
+            "latency_median_ms": float(np.median(latencies) * 1e3) if latencies else float("nan"),
+            "commands_observed": len(latencies)}
+
+
+def run(args: argparse.Namespace) -> int:
+    import rclpy
+
+    from car_tools.loop_bench import lockstep_rate, ping_pong_rate
+    from car_tools.processes import ProcessGroup, ros_environment
+
+    domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "57"))
+    env = ros_environment(domain)
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH")
+                       if k in env})
+    print(f"car bench: ROS_DOMAIN_ID={domain}, {os.cpu_count()} cores", flush=True)
+    rclpy.init()
+    try:
+        with ProcessGroup(env) as procs:
+            pp = ping_pong_rate(procs)
+        print(f"  rclpy ping-pong, 2 processes:          {pp:8.0f} round trips/s", flush=True)
+        if "echo" not in args.skip:
+            with ProcessGroup(env) as procs:
+                echo = lockstep_rate(procs, steps=args.echo_steps)
+            print(f"  lockstep, simulator + echo controller: {echo:8.0f} steps/s   ratio {echo / pp:.2f} (goal >= 0.6)",
+                  flush=True)
+        if "full" not in args.skip:
+            full = full_loop(args.scenario, args.duration, domain)
+            print(f"  lockstep full loop ({args.scenario}, 1 kHz, recorder on): {full['steps_per_s']:8.0f} steps/s, "
+                  f"real-time factor {full['real_time_factor']:.2f}, ratio {full['steps_per_s'] / pp:.2f} (goal >= 0.6)",
+                  flush=True)
+        if "realtime" not in args.skip:
+            with ProcessGroup(env) as procs:
+                rt = realtime_loop(args.realtime_seconds, procs)
+            print(f"  realtime 100 Hz: achieved {rt['rate_hz']:.2f} Hz ({100 * (rt['rate_hz'] / 100 - 1):+.2f} %), "
+                  f"period jitter p99 {rt['jitter_p99_ms']:.3f} ms, odom->command latency p99 "
+                  f"{rt['latency_p99_ms']:.3f} ms (median {rt['latency_median_ms']:.3f} ms, "
+                  f"{rt['commands_observed']} commands)", flush=True)
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser()
+    add_arguments(p)
+    sys.exit(run(p.parse_args()))
