@@ -88,7 +88,7 @@ from car_control.reference_messages import msg_to_goal, msg_to_path, msg_to_traj
 from car_control.reference_types import ReferenceKind
 from car_control.strategies.base import Strategy, describe_range, validate_gains
 from car_sim.node_params import Param, check_value, coerce, one_of, positive
-from car_sim.ros_messages import make_drive_cmd, parse_state
+from car_sim.ros_messages import STREAM_QOS, make_drive_cmd, parse_state
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
 MODES = (LOCKSTEP, REALTIME)
@@ -295,7 +295,7 @@ class ControllerNode(Node):
         self._pending: tuple | None = None
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
-        self.cmd_pub = self.create_publisher(JointState, "drive_cmd", STATE_QOS)
+        self.cmd_pub = self.create_publisher(JointState, "drive_cmd", STREAM_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, STATE_QOS)
         self.js_sub = self.create_subscription(JointState, "joint_states", self._on_joint_states, STATE_QOS)

@@ -18,10 +18,15 @@ from typing import Sequence
 
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from car_sim.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_sim.vehicle import DriveCommand, Measurement
+
+#: QoS of the 1 kHz streams (odom, joint_states, /clock, drive_cmd): reliable, and deep enough that
+#: a subscriber off the control loop (the recorder) may lag by seconds without losing a message.
+STREAM_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 DRIVE = "drive"
 STEERING = "steering"

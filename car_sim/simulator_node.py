@@ -30,7 +30,6 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
@@ -39,7 +38,7 @@ from car_sim.fast_wait import SubscriptionPoller
 from car_sim.frames import quaternion_to_yaw
 from car_sim.models import MODELS
 from car_sim.node_params import Param, declare, finite_list, non_negative, one_of, positive, refuse_read_only
-from car_sim.ros_messages import make_joint_states, make_odom, ns_to_time, parse_drive_cmd, time_to_ns
+from car_sim.ros_messages import STREAM_QOS, make_joint_states, make_odom, ns_to_time, parse_drive_cmd, time_to_ns
 from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore
 from car_sim.vehicle import (ActuatorOptions, DriveCommand, NoiseOptions, Vehicle, VehicleConfig,
                              REALISTIC_ACTUATORS, REALISTIC_NOISE)
@@ -132,7 +131,7 @@ class SimulatorNode(Node):
         self.wheel_rate_per_speed = 1.0 / config.wheel_radius
         self.finished = False
 
-        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        reliable = STREAM_QOS
         self.odom_pub = self.create_publisher(Odometry, "odom", reliable)
         self.joint_pub = self.create_publisher(JointState, "joint_states", reliable)
         self.clock_pub = self.create_publisher(Clock, "/clock", reliable)
