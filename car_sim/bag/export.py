@@ -1,0 +1,178 @@
+"""Export bags: the run's trajectory (for the report and ``trajectory.csv``) and per-topic CSVs.
+
+``trajectory_from_bag`` rebuilds the chapter's state and inputs at each state time t_k from
+``odom`` (x, y of the rear-axle midpoint; theta from the quaternion, unwrapped), ``joint_states``
+(steering angle phi) and ``drive_cmd`` (the inputs v1, v2 stamped with the state time they answer).
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from car_sim.bag import reader
+from car_sim.frames import quaternion_to_yaw
+
+TRAJECTORY_COLUMNS = ("t", "x", "y", "theta", "phi", "v1", "v2")
+
+
+def _stamp_ns(header) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def find_topic(names: Iterable[str], relative: str, namespace: str = "") -> str | None:
+    """The topic ``<namespace>/<relative>`` among ``names``; without a namespace, the only topic
+    whose last component is ``relative`` (ValueError if several cars are in the bag)."""
+    names = list(names)
+    if namespace:
+        wanted = "/" + "/".join(p for p in (namespace.strip("/"), relative) if p)
+        return wanted if wanted in names else None
+    matches = sorted(n for n in names if n.rsplit("/", 1)[-1] == relative)
+    if len(matches) > 1:
+        raise ValueError(f"several {relative} topics in the bag ({', '.join(matches)}): "
+                         "give the namespace of the car")
+    return matches[0] if matches else None
+
+
+def _index_of(names, wanted: str, default: int) -> int:
+    try:
+        return list(names).index(wanted)
+    except ValueError:
+        return default
+
+
+def trajectory_from_bag(path: str | Path, namespace: str = "") -> dict[str, np.ndarray]:
+    """Arrays ``t, x, y, theta, phi, v1, v2`` (SI units), one entry per odometry message.
+
+    ``t`` is the odometry header stamp (s). ``phi`` is the steering position of the joint state
+    with the same stamp (linearly interpolated in time if that stamp is missing). ``v1, v2`` come
+    from the ``drive_cmd`` stamped with that state time; a state no command answered holds the
+    previous command (0 before the first), as the simulator does until its command timeout.
+    """
+    topics = reader.topics(path)
+    odom_topic = find_topic(topics, "odom", namespace)
+    if odom_topic is None:
+        raise ValueError(f"bag {path} has no odom topic (topics: {', '.join(sorted(topics))})")
+    joints_topic = find_topic(topics, "joint_states", namespace)
+    cmd_topic = find_topic(topics, "drive_cmd", namespace)
+    wanted = [t for t in (odom_topic, joints_topic, cmd_topic) if t]
+    odom_rows: list[tuple[int, float, float, float]] = []
+    steering: dict[int, float] = {}
+    commands: dict[int, tuple[float, float]] = {}
+    for message, msg in reader.read_messages(path, wanted):
+        if message.topic == odom_topic:
+            q = msg.pose.pose.orientation
+            odom_rows.append((_stamp_ns(msg.header), msg.pose.pose.position.x,
+                              msg.pose.pose.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)))
+        elif message.topic == joints_topic:
+            i = _index_of(msg.name, "steering", 0)
+            if i < len(msg.position) and math.isfinite(msg.position[i]):
+                steering[_stamp_ns(msg.header)] = float(msg.position[i])
+        elif message.topic == cmd_topic:
+            i_drive = _index_of(msg.name, "drive", 0)
+            i_steer = _index_of(msg.name, "steering", 1)
+            if len(msg.velocity) > max(i_drive, i_steer):
+                v1, v2 = float(msg.velocity[i_drive]), float(msg.velocity[i_steer])
+                if math.isfinite(v1) and math.isfinite(v2):
+                    commands[_stamp_ns(msg.header)] = (v1, v2)
+    odom_rows.sort(key=lambda row: row[0])
+    # One row per state time (a duplicated stamp keeps the last state).
+    unique: dict[int, tuple[int, float, float, float]] = {row[0]: row for row in odom_rows}
+    rows = [unique[k] for k in sorted(unique)]
+    n = len(rows)
+    stamps = np.array([r[0] for r in rows], dtype=np.int64)
+    out = {
+        "t": stamps.astype(float) * 1e-9,
+        "x": np.array([r[1] for r in rows], dtype=float),
+        "y": np.array([r[2] for r in rows], dtype=float),
+        "theta": np.unwrap(np.array([r[3] for r in rows], dtype=float)) if n else np.zeros(0),
+    }
+    if steering:
+        keys = np.array(sorted(steering), dtype=np.int64)
+        values = np.array([steering[k] for k in keys], dtype=float)
+        phi = np.array([steering.get(int(s), np.nan) for s in stamps], dtype=float)
+        missing = ~np.isfinite(phi)
+        if missing.any():
+            phi[missing] = np.interp(stamps[missing].astype(float), keys.astype(float), values)
+        out["phi"] = phi
+    else:
+        out["phi"] = np.zeros(n)
+    v1 = np.zeros(n)
+    v2 = np.zeros(n)
+    last = (0.0, 0.0)
+    for i, s in enumerate(stamps):
+        last = commands.get(int(s), last)
+        v1[i], v2[i] = last
+    out["v1"], out["v2"] = v1, v2
+    return out
+
+
+def write_trajectory_csv(trajectory: dict[str, np.ndarray], path: str | Path) -> Path:
+    path = Path(path)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(TRAJECTORY_COLUMNS)
+        for row in zip(*(trajectory[c] for c in TRAJECTORY_COLUMNS)):
+            w.writerow([repr(float(v)) for v in row])
+    return path
+
+
+def flatten(msg: Any, prefix: str = "") -> dict[str, Any]:
+    """A message as flat ``field.sub`` columns; arrays become one ``[a, b]`` text cell."""
+    out: dict[str, Any] = {}
+    for name in msg.get_fields_and_field_types():
+        value = getattr(msg, name)
+        key = f"{prefix}{name}"
+        if hasattr(value, "get_fields_and_field_types"):
+            out.update(flatten(value, key + "."))
+        elif isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
+            items = value.tolist() if hasattr(value, "tolist") else list(value)
+            if items and hasattr(items[0], "get_fields_and_field_types"):
+                out[key] = f"[{len(items)} messages]"
+            else:
+                out[key] = "[" + ", ".join(repr(v) for v in items) + "]"
+        elif isinstance(value, bytes):
+            out[key] = value.hex()
+        else:
+            out[key] = value
+    return out
+
+
+def topic_file_name(topic: str) -> str:
+    return topic.strip("/").replace("/", "__") + ".csv"
+
+
+def export_csv(path: str | Path, out_dir: str | Path, topics: Iterable[str] | None = None,
+               namespace: str = "") -> list[Path]:
+    """One CSV per topic (log_time_ns, publish_time_ns, flattened fields) and, if the bag has
+    odometry, ``trajectory.csv``. Returns the files written."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    writers: dict[str, tuple[Any, csv.DictWriter]] = {}
+    try:
+        for message, msg in reader.read_messages(path, topics):
+            row = {"log_time_ns": message.log_time_ns, "publish_time_ns": message.publish_time_ns,
+                   **flatten(msg)}
+            entry = writers.get(message.topic)
+            if entry is None:
+                file_path = out_dir / topic_file_name(message.topic)
+                handle = open(file_path, "w", newline="")
+                dict_writer = csv.DictWriter(handle, fieldnames=list(row), extrasaction="ignore")
+                dict_writer.writeheader()
+                entry = writers[message.topic] = (handle, dict_writer)
+                written.append(file_path)
+            entry[1].writerow(row)
+    finally:
+        for handle, _ in writers.values():
+            handle.close()
+    try:
+        trajectory = trajectory_from_bag(path, namespace)
+    except ValueError:
+        trajectory = None
+    if trajectory is not None:
+        written.append(write_trajectory_csv(trajectory, out_dir / "trajectory.csv"))
+    return written

@@ -1,0 +1,242 @@
+"""``car bag recover``: turn the MCAP file of a killed recorder into a complete bag.
+
+A recorder killed with SIGKILL leaves a file that ends inside (or right after) the chunk in
+progress: no message index for it, no summary, no footer, and no ``metadata.yaml``. Recovery
+reads the file record by record, keeps every schema, channel and complete chunk (a chunk whose
+record is whole and whose CRC matches), stops at the first incomplete or corrupt record, and
+writes those messages into a fresh, fully indexed MCAP file (same chunking, compression and
+profile). The original is kept beside it as ``<file>.truncated``; ``metadata.yaml`` is rebuilt
+from every file of the bag.
+
+What is lost is exactly the chunk in progress at the kill: the writer bounds it by
+``chunk_size`` bytes and ``max_chunk_interval`` seconds (see car_sim.bag.writer).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.writer import CompressionType, Writer
+
+from car_sim.bag import metadata as md
+from car_sim.bag import qos as qos_yaml
+from car_sim.bag.writer import LIBRARY
+
+
+@dataclass
+class RecoveryResult:
+    path: Path
+    recovered: bool                     # False if the file was already complete
+    messages: int = 0
+    chunks: int = 0
+    per_topic: dict[str, int] = field(default_factory=dict)
+    first_log_time_ns: int = 0
+    last_log_time_ns: int = 0
+    valid_bytes: int = 0                # bytes of the original up to the last whole record
+    discarded_bytes: int = 0            # trailing bytes of the incomplete record(s)
+    stop_reason: str = ""
+
+    def note(self) -> str:
+        if not self.recovered:
+            return f"{self.path.name}: complete, nothing to recover ({self.messages} messages)"
+        topics = ", ".join(f"{t} {n}" for t, n in sorted(self.per_topic.items()))
+        return (f"{self.path.name}: recovered {self.messages} messages in {self.chunks} complete "
+                f"chunks ({topics}); last log time {self.last_log_time_ns} ns; discarded the last "
+                f"{self.discarded_bytes} bytes ({self.stop_reason}). Messages that were still in "
+                "the recorder's chunk in progress when it died never reached the file and are lost "
+                "(at most chunk_size bytes or max_chunk_interval seconds of messages).")
+
+
+def is_complete(path: Path) -> bool:
+    """True if the MCAP file has a readable summary (it was closed cleanly)."""
+    try:
+        with open(path, "rb") as stream:
+            return make_reader(stream).get_summary() is not None
+    except (McapError, EOFError, ValueError, OSError, Exception):
+        return False
+
+
+def _compression_of(name: str) -> CompressionType:
+    return {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD}.get(name, CompressionType.NONE)
+
+
+def recover_file(path: str | Path, keep_original: bool = True) -> RecoveryResult:
+    """Rebuild ``path`` in place from its complete records (no-op if it is already complete)."""
+    path = Path(path)
+    if is_complete(path):
+        with open(path, "rb") as stream:
+            stats = make_reader(stream).get_summary().statistics
+        return RecoveryResult(path, recovered=False, messages=stats.message_count if stats else 0)
+    size = path.stat().st_size
+    result = RecoveryResult(path, recovered=True)
+    tmp = path.with_name(path.name + ".recovering")
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    with open(path, "rb") as src:
+        reader = StreamReader(src, emit_chunks=True)
+        records = reader.records
+        out = None
+        writer: Writer | None = None
+        new_schema: dict[int, int] = {}
+        new_channel: dict[int, int] = {}
+        profile = "ros2"
+
+        def ensure_writer(compression: str) -> Writer:
+            nonlocal out, writer
+            if writer is None:
+                out = open(tmp, "wb")
+                writer = Writer(out, chunk_size=1 << 20, compression=_compression_of(compression))
+                writer.start(profile=profile, library=LIBRARY + " (recovered)")
+            return writer
+
+        def emit(record, compression: str) -> None:
+            if isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel):
+                channels[record.id] = record
+            elif isinstance(record, Message):
+                w = ensure_writer(compression)
+                channel = channels.get(record.channel_id)
+                if channel is None:
+                    return
+                if channel.schema_id not in new_schema and channel.schema_id in schemas:
+                    s = schemas[channel.schema_id]
+                    new_schema[channel.schema_id] = w.register_schema(s.name, s.encoding, s.data)
+                if record.channel_id not in new_channel:
+                    new_channel[record.channel_id] = w.register_channel(
+                        channel.topic, channel.message_encoding,
+                        new_schema.get(channel.schema_id, 0), dict(channel.metadata))
+                w.add_message(new_channel[record.channel_id], record.log_time, record.data,
+                              record.publish_time, record.sequence)
+                if result.messages == 0 or record.log_time < result.first_log_time_ns:
+                    result.first_log_time_ns = record.log_time
+                result.messages += 1
+                result.per_topic[channel.topic] = result.per_topic.get(channel.topic, 0) + 1
+                result.last_log_time_ns = max(result.last_log_time_ns, record.log_time)
+
+        try:
+            for record in records:
+                if isinstance(record, Header):
+                    profile = record.profile or "ros2"
+                elif isinstance(record, Chunk):
+                    try:
+                        inner = breakup_chunk(record, validate_crc=True)
+                    except Exception as exc:  # a corrupt chunk ends the usable data
+                        result.stop_reason = f"corrupt chunk: {exc}"
+                        break
+                    for item in inner:
+                        emit(item, record.compression)
+                    result.chunks += 1
+                elif isinstance(record, (DataEnd, Footer)):
+                    break
+                else:
+                    emit(record, "")
+                result.valid_bytes = reader._stream.count  # position after the last whole record
+            else:
+                result.stop_reason = result.stop_reason or "end of file"
+        except Exception as exc:  # EndOfFile or a garbled length: the incomplete tail
+            result.stop_reason = f"incomplete record at byte {result.valid_bytes} ({type(exc).__name__})"
+        ensure_writer("")
+        # Schemas/channels that never carried a message are kept too.
+        for cid, channel in channels.items():
+            if cid not in new_channel:
+                if channel.schema_id not in new_schema and channel.schema_id in schemas:
+                    s = schemas[channel.schema_id]
+                    new_schema[channel.schema_id] = writer.register_schema(s.name, s.encoding, s.data)
+                new_channel[cid] = writer.register_channel(
+                    channel.topic, channel.message_encoding, new_schema.get(channel.schema_id, 0),
+                    dict(channel.metadata))
+        writer.add_metadata("rosbag2", {"serialized_metadata": _serialized_metadata(
+            path.name, channels, schemas, result)})
+        writer.finish()
+        out.close()
+    result.discarded_bytes = max(0, size - result.valid_bytes)
+    if keep_original:
+        os.replace(path, path.with_name(path.name + ".truncated"))
+    os.replace(tmp, path)
+    return result
+
+
+def _serialized_metadata(name: str, channels: dict[int, Channel], schemas: dict[int, Schema],
+                         result: RecoveryResult) -> str:
+    """The "rosbag2" metadata record of a recovered file (rosbag2 reads its version, 9)."""
+    import yaml
+    topics = []
+    for channel in channels.values():
+        schema = schemas.get(channel.schema_id)
+        topics.append(md.TopicRecord(
+            name=channel.topic, type=schema.name if schema else "",
+            serialization_format=channel.message_encoding,
+            offered_qos_profiles=qos_yaml.load_profiles(channel.metadata.get("offered_qos_profiles", "")),
+            type_description_hash=channel.metadata.get("topic_type_hash", ""),
+            message_count=result.per_topic.get(channel.topic, 0)))
+    first = result.first_log_time_ns if result.messages else 0
+    files = [md.FileRecord(name, first, result.last_log_time_ns, result.messages)]
+    return yaml.safe_dump(md.build_metadata(topics, files), default_flow_style=False, sort_keys=False)
+
+
+def rebuild_metadata(folder: str | Path) -> Path:
+    """Write ``metadata.yaml`` of a bag folder from the summaries of its MCAP files."""
+    folder = Path(folder)
+
+    def split_index(p: Path) -> tuple[int, str]:
+        tail = p.stem.rsplit("_", 1)[-1]
+        return (int(tail) if tail.isdigit() else 1 << 30, p.name)
+
+    files = sorted(folder.glob("*.mcap"), key=split_index)
+    if not files:
+        raise ValueError(f"bag folder {folder} holds no .mcap file")
+    topics: dict[str, md.TopicRecord] = {}
+    file_records: list[md.FileRecord] = []
+    compression = ""
+    for file in files:
+        with open(file, "rb") as stream:
+            summary = make_reader(stream).get_summary()
+        if summary is None:
+            raise ValueError(f"{file} is incomplete: recover it first")
+        stats = summary.statistics
+        counts = stats.channel_message_counts if stats else {}
+        for chunk_index in summary.chunk_indexes:
+            compression = compression or chunk_index.compression
+        for cid, channel in summary.channels.items():
+            schema = summary.schemas.get(channel.schema_id)
+            rec = topics.get(channel.topic)
+            if rec is None:
+                rec = topics[channel.topic] = md.TopicRecord(
+                    name=channel.topic, type=schema.name if schema else "",
+                    serialization_format=channel.message_encoding,
+                    offered_qos_profiles=qos_yaml.load_profiles(
+                        channel.metadata.get("offered_qos_profiles", "")),
+                    type_description_hash=channel.metadata.get("topic_type_hash", ""))
+            rec.message_count += int(counts.get(cid, 0))
+        count = stats.message_count if stats else 0
+        file_records.append(md.FileRecord(
+            path=file.name, start_ns=stats.message_start_time if count else 0,
+            end_ns=stats.message_end_time if count else 0, message_count=count))
+    info = md.build_metadata(list(topics.values()), file_records, compression=compression)
+    return md.write_metadata(folder, info)
+
+
+def recover_bag(path: str | Path, keep_original: bool = True) -> list[RecoveryResult]:
+    """Recover every incomplete MCAP file of a bag folder (or one file), then rebuild
+    ``metadata.yaml``. Returns one result per file."""
+    path = Path(path)
+    if path.is_file():
+        results = [recover_file(path, keep_original)]
+        folder = path.parent
+        if folder.name and path.stem.startswith(folder.name + "_"):
+            rebuild_metadata(folder)
+        return results
+    if not path.is_dir():
+        raise ValueError(f"bag {path} does not exist")
+    files = sorted(path.glob("*.mcap"))
+    if not files:
+        raise ValueError(f"bag folder {path} holds no .mcap file")
+    results = [recover_file(f, keep_original) for f in files]
+    rebuild_metadata(path)
+    return results

@@ -1,0 +1,167 @@
+"""The recorder node, end to end over ROS: a 1 kHz round trip with zero loss, topic selection,
+SIGKILL then recover. (The golden-bag controller regression is in test_bag_golden.py.)"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy")
+from rclpy.serialization import deserialize_message  # noqa: E402
+
+from car_sim.bag import reader, recover, schemas  # noqa: E402
+from car_sim.bag.info import bag_info  # noqa: E402
+from car_tools.processes import wait_until  # noqa: E402
+
+import bag_publisher  # noqa: E402
+from ros2msg_decoder import decode, message_to_dict  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+PUBLISHER = [sys.executable, str(HERE / "bag_publisher.py")]
+STREAM_TOPICS = {"/odom": "odom", "/joint_states": "joint_states", "/drive_cmd": "drive_cmd"}
+
+
+def start_recorder(processes, output: Path, *params: str, name: str = "recorder"):
+    args = ["-p", f"output:={output}"]
+    for p in params:
+        args += ["-p", p]
+    return processes.start_node("recorder", args, name=name)
+
+
+def run_publisher(processes, tmp_path, *args: str, timeout: float = 60.0) -> dict:
+    out = tmp_path / "published.json"
+    proc = processes.start("publisher", [*PUBLISHER, "--out", str(out), *args])
+    assert proc.wait(timeout) == 0, "publisher failed"
+    return json.loads(out.read_text())
+
+
+def by_topic(bag) -> dict[str, list]:
+    out: dict[str, list] = {}
+    for message in reader.iter_messages(bag):
+        out.setdefault(message.topic, []).append(message)
+    return out
+
+
+def test_round_trip_1khz_sim_time_zero_loss(processes, tmp_path):
+    bag = tmp_path / "run"
+    start_recorder(processes, bag, "use_sim_time:=true")
+    rate, count = 1000.0, 3000
+    summary = run_publisher(processes, tmp_path, "--rate", str(rate), "--count", str(count),
+                            "--clock", "--latched")
+    assert processes.stop("recorder") == 0, "recorder must exit cleanly on SIGINT"
+    assert (bag / "metadata.yaml").is_file() and (bag / "run_0.mcap").is_file()
+    messages = by_topic(bag)
+    # zero loss on odom, joint_states, drive_cmd and /clock at 1 kHz
+    for topic in ["/odom", "/joint_states", "/drive_cmd", "/clock"]:
+        assert len(messages[topic]) == count == summary["counts"][topic.lstrip("/") if topic != "/clock" else "/clock"], topic
+    # latched topics published before the recorder subscribed still arrive (TRANSIENT_LOCAL)
+    assert len(messages["/reference_path"]) == 1 and len(messages["/goal_pose"]) == 1
+    # content equal to what was published, in order
+    for topic, relative in STREAM_TOPICS.items():
+        for k, message in enumerate(messages[topic]):
+            expected = bag_publisher.make_messages(k, rate)[relative]
+            got = deserialize_message(message.data, type(expected))
+            assert got == expected, (topic, k)
+    # log time = node clock = sim time (the latest /clock), publish time = source (wall) time
+    first_tick, last_tick = bag_publisher.tick_ns(0, rate), bag_publisher.tick_ns(count - 1, rate)
+    odom_log = [m.log_time_ns for m in messages["/odom"]]
+    assert odom_log == sorted(odom_log)
+    assert all(first_tick - 10_000_000 <= t <= last_tick for t in odom_log[5:])
+    wall_now = time.time_ns()
+    assert all(wall_now - 120e9 < m.publish_time_ns < wall_now for m in messages["/odom"])
+    # types, encodings and QoS as offered
+    topics = reader.topics(bag)
+    assert topics["/odom"].type == "nav_msgs/msg/Odometry" and topics["/odom"].encoding == "cdr"
+    assert topics["/reference_path"].offered_qos_profiles[0]["durability"] == "transient_local"
+    assert topics["/odom"].offered_qos_profiles[0]["reliability"] == "reliable"
+    assert topics["/odom"].type_hash == schemas.type_hash("nav_msgs/msg/Odometry")
+    # bag info agrees with the reader
+    info = bag_info(bag)
+    assert {t: s.message_count for t, s in info.topics.items()} == {t: len(m) for t, m in messages.items()}
+    all_log = [m.log_time_ns for ms in messages.values() for m in ms]
+    assert info.start_ns == min(all_log) and info.end_ns == max(all_log)
+    # the stored schemas decode the stored bytes with an independent decoder
+    from mcap.reader import make_reader
+    with open(bag / "run_0.mcap", "rb") as f:
+        for i, (schema, channel, message) in enumerate(make_reader(f).iter_messages()):
+            if channel.topic == "/rosout" or i % 97:
+                continue
+            cls = schemas.message_class(schema.name)
+            assert decode(schema.name, schema.data.decode(), message.data) == \
+                message_to_dict(deserialize_message(message.data, cls))
+
+
+def test_topic_selection(processes, tmp_path):
+    only = tmp_path / "only"
+    regex = tmp_path / "regex"
+    start_recorder(processes, only, "topics:=[odom, /goal_pose]", name="rec_list")
+    start_recorder(processes, regex, "regex:=/(joint_states|drive_cmd|reference_path)",
+                   "exclude:=/drive.*", name="rec_regex")
+    # drive_cmd is selected by neither recorder: do not wait for subscribers, wait for discovery
+    run_publisher(processes, tmp_path, "--rate", "100", "--count", "50", "--latched",
+                  "--subscribers", "0", "--start-delay", "2.0")
+    processes.stop("rec_list")
+    processes.stop("rec_regex")
+    assert set(reader.topics(only)) == {"/odom", "/goal_pose"}
+    assert set(reader.topics(regex)) == {"/joint_states", "/reference_path"}
+    assert reader.topics(only)["/odom"].message_count == 50
+
+
+def test_bad_parameter_is_refused(processes, tmp_path):
+    proc = start_recorder(processes, tmp_path / "x", "compression:=gzip")
+    assert proc.wait(20) == 2
+
+
+def test_sigkill_then_recover(processes, tmp_path, capsys):
+    bag = tmp_path / "killed"
+    chunk_interval = 0.2
+    start_recorder(processes, bag, "chunk_size:=65536", f"max_chunk_interval:={chunk_interval}")
+    rate, count = 500.0, 2000
+    out = tmp_path / "published.json"
+    publisher = processes.start("publisher", [*PUBLISHER, "--out", str(out), "--rate", str(rate),
+                                              "--count", str(count), "--latched"])
+    mcap_file = bag / "killed_0.mcap"
+    assert wait_until(lambda: mcap_file.is_file() and mcap_file.stat().st_size > 300_000, 30)
+    time.sleep(0.5)
+    recorder = processes.procs[0][1]
+    kill_ns = time.time_ns()
+    os.killpg(recorder.pid, signal.SIGKILL)
+    recorder.wait(5)
+    assert publisher.wait(60) == 0
+    assert not (bag / "metadata.yaml").exists(), "a killed recorder cannot have closed the bag"
+    results = recover.recover_bag(bag)
+    note = results[0].note()
+    messages = by_topic(bag)
+    losses = {}
+    for topic, relative in STREAM_TOPICS.items():
+        got = messages[topic]
+        # a contiguous prefix, equal to what was published
+        for k, message in enumerate(got):
+            expected = bag_publisher.make_messages(k, rate)[relative]
+            assert deserialize_message(message.data, type(expected)) == expected
+        first_pub = got[0].publish_time_ns
+        published_before_kill = int((kill_ns - first_pub) * 1e-9 * rate) + 1
+        losses[topic] = published_before_kill - len(got)
+        # what is lost is the chunk in progress: bounded by max_chunk_interval (+ scheduling slack)
+        assert (kill_ns - got[-1].publish_time_ns) * 1e-9 < chunk_interval + 0.5, topic
+    assert len(messages["/reference_path"]) == 1
+    assert bag_info(bag).message_count == sum(len(m) for m in messages.values())
+    with capsys.disabled():
+        print(f"\nSIGKILL+recover: {note}\n  estimated messages lost per topic (published before the "
+              f"kill but not in a complete chunk): {losses}")
+
+
+def test_sigterm_closes_the_bag(processes, tmp_path):
+    bag = tmp_path / "term"
+    proc = start_recorder(processes, bag, "max_bag_duration:=0.0", "compression:=lz4")
+    assert wait_until(lambda: (bag / "term_0.mcap").is_file(), 20)
+    time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGTERM)
+    assert proc.wait(10) == 0
+    assert (bag / "metadata.yaml").is_file()
+    assert recover.is_complete(bag / "term_0.mcap")
