@@ -28,7 +28,7 @@ from car_control.controller_node import LATCHED, STATE_QOS, controller_arguments
 from car_control.reference_builder import build_reference
 from car_control.reference_messages import goal_to_msg, trajectory_to_msg
 from car_control.reference_types import Goal
-from car_control.strategies import make_strategy, strategy_class, strategy_names
+from car_control.strategies import BUILTIN_STRATEGIES, make_strategy, strategy_class
 from car_sim.frames import through_quaternion
 from car_sim.ros_messages import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
 from car_sim.vehicle import Measurement
@@ -371,15 +371,15 @@ def test_real_strategy_matches_headless_through_the_planner(client, processes, s
 
 def test_every_strategy_params_file_loads(client, processes):
     files = sorted((ROOT / "config" / "strategies").glob("*.yaml"))
-    assert [f.stem for f in files] == strategy_names()
+    assert [f.stem for f in files] == list(BUILTIN_STRATEGIES)
     args = []
     for f in files:
         args += ["--params-file", str(f)]
     processes.start_node("controller", args)
-    names = ["strategy"] + [f"{n}.{f.name}" for n in strategy_names() for f in dataclasses.fields(strategy_class(n).Gains)]
+    names = ["strategy"] + [f"{n}.{f.name}" for n in BUILTIN_STRATEGIES for f in dataclasses.fields(strategy_class(n).Gains)]
     values = get_parameters(client, names)
     assert values["strategy"] == files[-1].stem   # the last file's strategy wins; every gain loaded
-    for n in strategy_names():
+    for n in BUILTIN_STRATEGIES:
         for f in dataclasses.fields(strategy_class(n).Gains):
             expected = gain_default(f)
             got = values[f"{n}.{f.name}"]
@@ -388,7 +388,7 @@ def test_every_strategy_params_file_loads(client, processes):
 
 
 def test_params_files_hold_the_chapter_defaults():
-    for name in strategy_names():
+    for name in BUILTIN_STRATEGIES:
         path = ROOT / "config" / "strategies" / f"{name}.yaml"
         assert path.read_text() == strategy_params_yaml(name), f"{path} is out of date with the Gains defaults"
         data = yaml.safe_load(path.read_text())["controller"]["ros__parameters"]

@@ -21,6 +21,10 @@ _MODULES: dict[str, str] = {
 }
 
 
+#: The strategies this package ships (the chapter's six families); ``register`` may add more.
+BUILTIN_STRATEGIES: tuple[str, ...] = tuple(sorted(_MODULES))
+
+
 def register(name: str, module: str) -> None:
     """Add a strategy defined outside this package (its module must define ``STRATEGY``)."""
     _MODULES[name] = module
