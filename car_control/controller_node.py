@@ -88,7 +88,8 @@ from car_control.reference_messages import msg_to_goal, msg_to_path, msg_to_traj
 from car_control.reference_types import ReferenceKind
 from car_control.strategies.base import Strategy, describe_range, validate_gains
 from car_sim.node_params import Param, check_value, coerce, one_of, positive
-from car_sim.ros_messages import STREAM_QOS, make_drive_cmd, parse_state
+from car_sim.ros_messages import STREAM_QOS, make_drive_cmd, state_from_fields
+from car_sim.state_wire import JointStateFields, OdomPose, decode_joint_state, decode_odom
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
 MODES = (LOCKSTEP, REALTIME)
@@ -272,12 +273,12 @@ class ControllerNode(Node):
         self.kind = ReferenceKind(self.strategy.reference_kind)
 
         # Hot-path state.
-        self._odom_wait: dict[int, Odometry] = {}
-        self._js_wait: dict[int, JointState] = {}
+        self._odom_wait: dict[int, OdomPose] = {}
+        self._js_wait: dict[int, JointStateFields] = {}
         self._last_stamp: int | None = None
         self._last_cmd: JointState | None = None
-        self._latest: tuple[int, Odometry, JointState] | None = None   # realtime
-        self._held: tuple[int, Odometry, JointState] | None = None     # lockstep, waiting for a reference
+        self._latest: tuple[int, OdomPose, JointStateFields] | None = None   # realtime
+        self._held: tuple[int, OdomPose, JointStateFields] | None = None     # lockstep, waiting for a reference
         self._missing_since: float | None = None                       # wall time
         self._last_output = None
         self.references: dict[ReferenceKind, Any] = {k: None for k in ReferenceKind}
@@ -297,8 +298,9 @@ class ControllerNode(Node):
 
         self.cmd_pub = self.create_publisher(JointState, "drive_cmd", STREAM_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, STATE_QOS)
-        self.js_sub = self.create_subscription(JointState, "joint_states", self._on_joint_states, STATE_QOS)
+        # Raw: the hot path reads stamp, pose and steering straight from the CDR (car_sim.state_wire).
+        self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, STATE_QOS, raw=True)
+        self.js_sub = self.create_subscription(JointState, "joint_states", self._on_joint_states, STATE_QOS, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, REFERENCE_TOPICS[ReferenceKind.TRAJECTORY],
                                  self._on_trajectory, LATCHED)
         self.create_subscription(Path, REFERENCE_TOPICS[ReferenceKind.PATH], self._on_path, LATCHED)
@@ -425,9 +427,13 @@ class ControllerNode(Node):
                 self._publish(self._answer(*held, allow_hold=False))
 
     # -- states -----------------------------------------------------------------------------------
-    def _on_odom(self, msg: Odometry) -> None:
-        st = msg.header.stamp
-        stamp = st.sec * 1_000_000_000 + st.nanosec
+    def _on_odom(self, data: bytes) -> None:
+        msg = decode_odom(data)
+        if msg is None:
+            self.dropped["malformed_odom"] += 1
+            self.last_drop_reason = "odom: not a CDR nav_msgs/Odometry"
+            return
+        stamp = msg.stamp_ns
         js = self._js_wait.pop(stamp, None)
         if js is None:
             wait = self._odom_wait
@@ -438,9 +444,13 @@ class ControllerNode(Node):
             return
         self._on_state(stamp, msg, js)
 
-    def _on_joint_states(self, msg: JointState) -> None:
-        st = msg.header.stamp
-        stamp = st.sec * 1_000_000_000 + st.nanosec
+    def _on_joint_states(self, data: bytes) -> None:
+        msg = decode_joint_state(data)
+        if msg is None:
+            self.dropped["malformed_joint_states"] += 1
+            self.last_drop_reason = "joint_states: not a CDR sensor_msgs/JointState"
+            return
+        stamp = msg.stamp_ns
         odom = self._odom_wait.pop(stamp, None)
         if odom is None:
             wait = self._js_wait
@@ -451,10 +461,14 @@ class ControllerNode(Node):
             return
         self._on_state(stamp, odom, msg)
 
-    def _on_state(self, stamp: int, odom: Odometry, js: JointState) -> None:
+    def _on_state(self, stamp: int, odom: OdomPose, js: JointStateFields) -> None:
         self.counts["states"] += 1
         if self.mode != LOCKSTEP:
+            # Realtime: answer a new state at once (states come at the control rate); the
+            # control-rate timer only stops the car when states stop coming.
             self._latest = (stamp, odom, js)
+            if stamp != self._last_stamp:
+                self._publish(self._answer(stamp, odom, js, allow_hold=False))
             return
         if stamp == self._last_stamp:
             self.counts["resent"] += 1
@@ -474,10 +488,11 @@ class ControllerNode(Node):
         self._last_stamp, self._last_cmd = stamp, cmd
         return cmd
 
-    def _answer(self, stamp: int, odom: Odometry, js: JointState, allow_hold: bool) -> JointState | None:
+    def _answer(self, stamp: int, odom: OdomPose, js: JointStateFields, allow_hold: bool) -> JointState | None:
         """The command answering the state at ``stamp`` (cached), or None while it is held."""
         try:
-            state, reason = parse_state(odom, js)
+            state, reason = state_from_fields(odom.x, odom.y, odom.qx, odom.qy, odom.qz, odom.qw,
+                                              js.name, js.position)
             if state is None:
                 self.dropped["state"] += 1
                 self.last_drop_reason = f"state at {stamp} ns: {reason}"
@@ -529,7 +544,7 @@ class ControllerNode(Node):
                 self._publish(self._answer(*held, allow_hold=False))
 
     def _on_control_tick(self) -> None:
-        """Realtime: answer the latest state (one strategy call per new state)."""
+        """Realtime: a zero command when no state came within ``state_timeout``."""
         now = self.get_clock().now().nanoseconds
         latest = self._latest
         if latest is None or now - latest[0] > self.values["state_timeout"] * 1e9:
@@ -538,11 +553,8 @@ class ControllerNode(Node):
             self.last_zero_reason = self.zero_now = reason
             self._publish(make_drive_cmd(now, 0.0, 0.0))
             return
-        if latest[0] == self._last_stamp:
-            self.counts["resent"] += 1
-            self.cmd_pub.publish(self._last_cmd)
-            return
-        self._publish(self._answer(*latest, allow_hold=False))
+        if latest[0] != self._last_stamp:  # a state the callback did not answer (held before)
+            self._publish(self._answer(*latest, allow_hold=False))
 
     # -- diagnostics ------------------------------------------------------------------------------
     def _reference_status(self) -> tuple[str, int]:

@@ -13,6 +13,7 @@ from typing import Sequence
 
 import rclpy
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
 
 
 class SubscriptionPoller:
@@ -24,17 +25,16 @@ class SubscriptionPoller:
         self.executor = executor
         self.service_period = service_period
         self._wait_set = _rclpy.WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, node.context.handle)
-        self._by_pointer = {s.handle.pointer: s for s in self.subscriptions}
         self._last_service = 0.0
 
-    def poll(self, timeout_sec: float) -> int:
+    def poll(self, timeout_sec: float, service: bool = True) -> int:
         """Wait up to ``timeout_sec`` for hot-path messages; returns how many were handled.
 
-        Also spins the executor without blocking when ``service_period`` has passed, so timers
-        and services keep running.
+        Also spins the executor without blocking when ``service_period`` has passed (and
+        ``service`` is true), so timers and services keep running.
         """
         now = time.monotonic()
-        if now - self._last_service >= self.service_period:
+        if service and now - self._last_service >= self.service_period:
             self._last_service = now
             self.executor.spin_once(timeout_sec=0)
         ws = self._wait_set
@@ -43,15 +43,20 @@ class SubscriptionPoller:
             ws.add_subscription(s.handle)
         ws.wait(int(timeout_sec * 1e9))
         handled = 0
-        for pointer in ws.get_ready_entities("subscription"):
-            sub = self._by_pointer.get(pointer)
-            if sub is None:
+        ready = set(ws.get_ready_entities("subscription"))
+        for sub in self.subscriptions:  # in the given order: callers put what must go first, first
+            if sub.handle.pointer not in ready:
                 continue
+            with_info = sub._callback_type is Subscription.CallbackType.WithMessageInfo
             while True:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
                 if taken is None:
                     break
-                sub.callback(taken[0])
+                if with_info:
+                    sub.callback(taken[0], taken[1])
+                else:
+                    sub.callback(taken[0])
                 handled += 1
         return handled
 

@@ -15,14 +15,17 @@ from __future__ import annotations
 
 import re
 import sys
+import time
 from datetime import datetime
 
 import rclpy
+import rclpy.executors
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from car_sim.fast_wait import SubscriptionPoller
 from car_sim.bag import qos as qos_yaml
 from car_sim.bag import schemas
 from car_sim.bag.writer import BagWriter
@@ -153,12 +156,41 @@ class RecorderNode(Node):
         self.writer.close()
 
 
+def spin_batched(node: "RecorderNode", batch_period: float = 0.005) -> None:
+    """Spin the recorder so that each wake-up takes many messages.
+
+    Waking once per message costs the executor's wait-set round trip for every message (~0.3 ms
+    in rclpy), which at 4000 msg/s takes a core from the loop being recorded. Instead the
+    recorder waits on its subscriptions only (SubscriptionPoller), takes everything queued, then
+    sleeps ``batch_period``; the queues (depth ``qos_depth``) hold what arrives meanwhile.
+    """
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    poller: SubscriptionPoller | None = None
+    known = -1
+    while rclpy.ok():
+        subs = list(node.subscriptions_by_topic.values())
+        # With use_sim_time the node clock follows /clock through the time source's own
+        # subscription: take it first in every batch so log times are current.
+        clock_sub = getattr(node._time_source, "_clock_sub", None)
+        if clock_sub is not None:
+            subs.insert(0, clock_sub)
+        if len(subs) != known:
+            known = len(subs)
+            poller = SubscriptionPoller(node, subs, executor, service_period=0.02) if subs else None
+        if poller is None:
+            executor.spin_once(timeout_sec=0.05)
+            continue
+        poller.poll(0.05)
+        time.sleep(batch_period)
+
+
 def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=argv if argv is not None else sys.argv)
     node = None
     try:
         node = RecorderNode()
-        rclpy.spin(node)
+        spin_batched(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:

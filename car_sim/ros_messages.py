@@ -28,6 +28,7 @@ from car_sim.vehicle import DriveCommand, Measurement
 #: a subscriber off the control loop (the recorder) may lag by seconds without losing a message.
 STREAM_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
+NON_FINITE = "non-finite value"
 DRIVE = "drive"
 STEERING = "steering"
 REAR_WHEEL = "rear_wheel"
@@ -59,10 +60,14 @@ def make_odom(stamp_ns: int, m: Measurement, frame_id: str = "odom", child_frame
     return msg
 
 
-def make_joint_states(stamp_ns: int, m: Measurement, drive_velocity_to_wheel_rate: float) -> JointState:
-    msg = JointState()
-    msg.header.stamp = ns_to_time(stamp_ns)
-    msg.name = [STEERING, REAR_WHEEL]
+def make_joint_states(stamp_ns: int, m: Measurement, drive_velocity_to_wheel_rate: float,
+                      msg: JointState | None = None) -> JointState:
+    """The joint states of ``m``; pass ``msg`` to refill a message instead of allocating one."""
+    if msg is None:
+        msg = JointState()
+        msg.name = [STEERING, REAR_WHEEL]
+    msg.header.stamp.sec = int(stamp_ns // 1_000_000_000)
+    msg.header.stamp.nanosec = int(stamp_ns % 1_000_000_000)
     msg.position = [float(m.phi), float(m.rear_wheel_angle)]
     msg.velocity = [float(m.steering_rate), float(m.drive_velocity * drive_velocity_to_wheel_rate)]
     return msg
@@ -88,11 +93,15 @@ def _index(names: Sequence[str], name: str) -> int | None:
 
 def parse_drive_cmd(msg: JointState) -> tuple[DriveCommand | None, str]:
     """``(command, "")`` or ``(None, reason)`` for a malformed or non-finite message."""
-    names = list(msg.name)
+    return parse_drive_fields(list(msg.name), list(msg.velocity), list(msg.position))
+
+
+def parse_drive_fields(names: Sequence[str], velocity: Sequence[float], position: Sequence[float]
+                       ) -> tuple[DriveCommand | None, str]:
+    """:func:`parse_drive_cmd` on the fields of the message (as :mod:`car_sim.state_wire` reads them)."""
     i_drive, i_steer = _index(names, DRIVE), _index(names, STEERING)
     if i_drive is None or i_steer is None:
-        return None, f"names must include {DRIVE!r} and {STEERING!r}, got {names}"
-    velocity, position = list(msg.velocity), list(msg.position)
+        return None, f"names must include {DRIVE!r} and {STEERING!r}, got {list(names)}"
     if len(velocity) != len(names):
         return None, f"velocity has {len(velocity)} entries for {len(names)} names"
     if position and len(position) != len(names):
@@ -101,25 +110,34 @@ def parse_drive_cmd(msg: JointState) -> tuple[DriveCommand | None, str]:
     angle = float(position[i_steer]) if position else None
     values = [v1, v2] if angle is None else [v1, angle]
     if not all(math.isfinite(v) for v in values):
-        return None, "non-finite value"
+        return None, NON_FINITE
     if angle is not None:
         return DriveCommand(v1, 0.0, angle), ""
     return DriveCommand(v1, v2), ""
 
 
-def parse_state(odom: Odometry, joint_states: JointState) -> tuple[tuple[float, float, float, float] | None, str]:
+State = tuple[float, float, float, float]
+
+
+def parse_state(odom: Odometry, joint_states: JointState) -> tuple[State | None, str]:
     """The measured state ``(x, y, theta, phi)`` from a matching odom/joint_states pair."""
     p = odom.pose.pose
     q = p.orientation
-    values = [p.position.x, p.position.y, q.x, q.y, q.z, q.w]
-    if not all(math.isfinite(v) for v in values):
+    return state_from_fields(p.position.x, p.position.y, q.x, q.y, q.z, q.w,
+                             joint_states.name, joint_states.position)
+
+
+def state_from_fields(x: float, y: float, qx: float, qy: float, qz: float, qw: float,
+                      joint_names: Sequence[str], joint_positions: Sequence[float]) -> tuple[State | None, str]:
+    """:func:`parse_state` on the fields of the two messages (as :mod:`car_sim.state_wire` reads them)."""
+    if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
         return None, "non-finite odometry"
-    if q.x == q.y == q.z == q.w == 0.0:
+    if qx == qy == qz == qw == 0.0:
         return None, "zero quaternion"
-    i = _index(joint_states.name, STEERING)
-    if i is None or i >= len(joint_states.position):
+    i = _index(joint_names, STEERING)
+    if i is None or i >= len(joint_positions):
         return None, f"joint_states has no {STEERING!r} position"
-    phi = float(joint_states.position[i])
+    phi = float(joint_positions[i])
     if not math.isfinite(phi):
         return None, "non-finite steering angle"
-    return (float(p.position.x), float(p.position.y), quaternion_to_yaw(q.x, q.y, q.z, q.w), phi), ""
+    return (float(x), float(y), quaternion_to_yaw(qx, qy, qz, qw), phi), ""

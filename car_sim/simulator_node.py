@@ -22,6 +22,7 @@ Example::
 """
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import time
@@ -38,12 +39,16 @@ from car_sim.fast_wait import SubscriptionPoller
 from car_sim.frames import quaternion_to_yaw
 from car_sim.models import MODELS
 from car_sim.node_params import Param, declare, finite_list, non_negative, one_of, positive, refuse_read_only
-from car_sim.ros_messages import STREAM_QOS, make_joint_states, make_odom, ns_to_time, parse_drive_cmd, time_to_ns
+from car_sim.ros_messages import (NON_FINITE, STREAM_QOS, make_joint_states, make_odom, ns_to_time,
+                                  parse_drive_fields, time_to_ns)
+from car_sim.state_wire import decode_joint_state
 from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore
 from car_sim.vehicle import (ActuatorOptions, DriveCommand, NoiseOptions, Vehicle, VehicleConfig,
                              REALISTIC_ACTUATORS, REALISTIC_NOISE)
 
 INF = math.inf
+#: Realtime: the last part of each period is waited by spinning on the clock, not sleeping (s).
+SPIN_MARGIN = 0.0015
 
 
 def _limit(x) -> bool:
@@ -130,23 +135,28 @@ class SimulatorNode(Node):
         self.end_ns = int(round(self.p["duration"] * 1e9))
         self.wheel_rate_per_speed = 1.0 / config.wheel_radius
         self.finished = False
+        self.overruns = 0  # realtime ticks that came later than one period
+        self.tick_walls: list[float] = []  # realtime: wall time of every tick, s
 
         reliable = STREAM_QOS
         self.odom_pub = self.create_publisher(Odometry, "odom", reliable)
         self.joint_pub = self.create_publisher(JointState, "joint_states", reliable)
         self.clock_pub = self.create_publisher(Clock, "/clock", reliable)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.drive_sub = self.create_subscription(JointState, "drive_cmd", self.on_drive_cmd, reliable)
+        # Raw: the hot path reads the fields straight from the CDR (car_sim.state_wire).
+        self.drive_sub = self.create_subscription(JointState, "drive_cmd", self.on_drive_cmd, reliable, raw=True)
         self.create_subscription(TwistStamped, "cmd_vel", self.on_cmd_vel, 10)
         self.create_subscription(PoseWithCovarianceStamped, "initialpose", self.on_initial_pose, 10)
         self.create_timer(1.0, self.publish_diagnostics)
 
         self._last_publish_wall = 0.0
         self._first_publish_wall: float | None = None
-        self._odom: Odometry | None = None
+        self._odom: Odometry | None = None   # messages refilled every step (no allocation)
+        self._joints: JointState | None = None
+        self._clock_msg = Clock()
         self._started = False
+        self.tick_period = self.core.period / self.p["real_time_factor"]  # wall s per step (realtime)
         if self.p["mode"] == REALTIME:
-            self.create_timer(self.core.period / self.p["real_time_factor"], self.on_realtime_tick)
             self._started = True
             self.publish_state()
         else:
@@ -159,11 +169,15 @@ class SimulatorNode(Node):
     def publish_state(self) -> None:
         t = self.core.time_ns
         m = self.core.measure()
-        stamp = ns_to_time(t)
-        self.clock_pub.publish(Clock(clock=stamp))
         self._odom = make_odom(t, m, self.p["odom_frame"], self.p["base_frame"], self._odom)
         self.odom_pub.publish(self._odom)
-        self.joint_pub.publish(make_joint_states(t, m, self.wheel_rate_per_speed))
+        self._joints = make_joint_states(t, m, self.wheel_rate_per_speed, self._joints)
+        self.joint_pub.publish(self._joints)
+        # /clock last: the controller answers from odom and joint_states, so publishing the
+        # clock overlaps with its work instead of delaying it.
+        clock = self._clock_msg.clock
+        clock.sec, clock.nanosec = int(t // 1_000_000_000), int(t % 1_000_000_000)
+        self.clock_pub.publish(self._clock_msg)
         self._last_publish_wall = time.monotonic()
         if self._first_publish_wall is None:
             self._first_publish_wall = self._last_publish_wall
@@ -176,7 +190,7 @@ class SimulatorNode(Node):
             "finished" if self.finished else "running")
         values = {"mode": c.mode, "sim_time": f"{c.time_ns * 1e-9:.9f}", "steps": str(c.steps),
                   "accepted_commands": str(c.accepted), "dropped_commands": str(sum(c.dropped.values())),
-                  "watchdog_trips": str(c.watchdog.trips)}
+                  "watchdog_trips": str(c.watchdog.trips), "realtime_overruns": str(self.overruns)}
         values.update({f"dropped_{k}": str(v) for k, v in sorted(c.dropped.items())})
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
@@ -222,12 +236,16 @@ class SimulatorNode(Node):
         self.publish_state()
 
     # -- inputs ---------------------------------------------------------------------------------
-    def on_drive_cmd(self, msg: JointState) -> None:
-        command, reason = parse_drive_cmd(msg)
-        if command is None:
-            self.core.drop("malformed" if reason != "non-finite value" else "non_finite")
+    def on_drive_cmd(self, data: bytes) -> None:
+        fields = decode_joint_state(data)
+        if fields is None:
+            self.core.drop("malformed")
             return
-        self._submit(command, time_to_ns(msg.header.stamp))
+        command, reason = parse_drive_fields(fields.name, fields.velocity, fields.position)
+        if command is None:
+            self.core.drop("non_finite" if reason == NON_FINITE else "malformed")
+            return
+        self._submit(command, fields.stamp_ns)
 
     def _submit(self, command: DriveCommand, stamp_ns: int) -> None:
         if self.finished or not self._started:
@@ -269,6 +287,13 @@ class SimulatorNode(Node):
         rate = self.core.steps / wall if wall > 0 else 0.0
         self.get_logger().info(f"finished at t={self.core.time_ns * 1e-9:.6f} s after {self.core.steps} steps "
                                f"in {wall:.3f} s wall ({rate:.1f} steps/s)")
+        if len(self.tick_walls) > 2:
+            periods = sorted(abs(b - a - self.tick_period) for a, b in zip(self.tick_walls, self.tick_walls[1:]))
+            p99 = periods[min(len(periods) - 1, int(0.99 * len(periods)))]
+            span = self.tick_walls[-1] - self.tick_walls[0]
+            self.get_logger().info(
+                f"realtime: {len(self.tick_walls)} ticks, rate {(len(self.tick_walls) - 1) / span:.3f} Hz, "
+                f"period jitter p99 {p99 * 1e3:.3f} ms, max {periods[-1] * 1e3:.3f} ms, overruns {self.overruns}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -291,12 +316,34 @@ def main(argv: list[str] | None = None) -> int:
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     poller = SubscriptionPoller(node, [node.drive_sub], executor)
+    # Objects made so far live for the whole run: keep the cyclic GC from scanning them on the
+    # hot path (its pauses show up as period jitter in realtime mode).
+    gc.collect()
+    gc.freeze()
     lockstep = node.core.mode == LOCKSTEP
+    next_tick = time.monotonic() + node.tick_period
     try:
         linger_until = None
         while rclpy.ok():
             if lockstep and node._started and not node.finished:
                 poller.poll(0.05)  # the hot path: wait for the drive_cmd answering the state
+            elif not lockstep and not node.finished:
+                # Realtime: step on wall-clock deadlines (k * period), serving callbacks between.
+                now = time.monotonic()
+                if now >= next_tick:
+                    node.tick_walls.append(now)
+                    node.on_realtime_tick()
+                    next_tick += node.tick_period
+                    if now - next_tick > node.tick_period:  # overrun: skip, do not burst
+                        node.overruns += 1
+                        next_tick = now + node.tick_period
+                else:
+                    # Serve timers and services only with slack before the deadline, so that
+                    # work never delays a tick; otherwise wait on drive_cmd alone.
+                    remaining = next_tick - now
+                    if remaining > SPIN_MARGIN:
+                        poller.poll(min(remaining - SPIN_MARGIN, 0.1), service=remaining > 0.004)
+                    # else: spin on the clock for the last SPIN_MARGIN, wake-up latency would miss it
             else:
                 executor.spin_once(timeout_sec=0.1)
             if node.finished:

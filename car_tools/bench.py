@@ -68,9 +68,9 @@ def realtime_loop(seconds: float, processes) -> dict:
     scenario = load_scenario("fig05_approxlin_sinusoid", ["control_period=0.01", f"duration={seconds + 5}"])
     processes.start_node("planner", planner_args(scenario))
     processes.start_node("controller", controller_args(scenario, "realtime"))
-    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "control_period:=0.01",
-                                       "-p", f"initial_state:={list(scenario.initial_state)}",
-                                       "-p", f"duration:={seconds + 5}"])
+    sim = processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "control_period:=0.01",
+                                             "-p", f"initial_state:={list(scenario.initial_state)}",
+                                             "-p", f"duration:={seconds + 5}"])
     node = rclpy.create_node("bench_observer")
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     odom_arrival: dict[int, float] = {}
@@ -105,13 +105,18 @@ def realtime_loop(seconds: float, processes) -> dict:
     node.destroy_node()
     if len(odom_times) < 10:
         raise RuntimeError("realtime loop: too few states observed")
+    sim.wait(30)
+    m = re.search(r"realtime: (\d+) ticks, rate ([0-9.]+) Hz, period jitter p99 ([0-9.]+) ms",
+                  (processes.log_dir / "simulator.log").read_text(errors="replace"))
     periods = np.diff(np.array(odom_times))
     jitter = np.abs(periods - 0.01)
     return {"rate_hz": (len(odom_times) - 1) / (odom_times[-1] - odom_times[0]),
             "jitter_p99_ms": float(np.percentile(jitter, 99) * 1e3),
             "latency_p99_ms": float(np.percentile(latencies, 99) * 1e3) if latencies else float("nan"),
             "latency_median_ms": float(np.median(latencies) * 1e3) if latencies else float("nan"),
-            "commands_observed": len(latencies)}
+            "commands_observed": len(latencies),
+            "sim_rate_hz": float(m.group(2)) if m else float("nan"),
+            "sim_jitter_p99_ms": float(m.group(3)) if m else float("nan")}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -141,12 +146,14 @@ def run(args: argparse.Namespace) -> int:
                   f"real-time factor {full['real_time_factor']:.2f}, ratio {full['steps_per_s'] / pp:.2f} (goal >= 0.6)",
                   flush=True)
         if "realtime" not in args.skip:
-            with ProcessGroup(env) as procs:
+            with ProcessGroup(env, log_dir=Path(tempfile.mkdtemp(prefix="car_bench_rt_"))) as procs:
                 rt = realtime_loop(args.realtime_seconds, procs)
-            print(f"  realtime 100 Hz: achieved {rt['rate_hz']:.2f} Hz ({100 * (rt['rate_hz'] / 100 - 1):+.2f} %), "
-                  f"period jitter p99 {rt['jitter_p99_ms']:.3f} ms, odom->command latency p99 "
-                  f"{rt['latency_p99_ms']:.3f} ms (median {rt['latency_median_ms']:.3f} ms, "
-                  f"{rt['commands_observed']} commands)", flush=True)
+            print(f"  realtime 100 Hz, simulator ticks: {rt['sim_rate_hz']:.2f} Hz "
+                  f"({100 * (rt['sim_rate_hz'] / 100 - 1):+.2f} %), period jitter p99 {rt['sim_jitter_p99_ms']:.3f} ms "
+                  f"(goal: rate within 1 %, p99 < 2 ms)", flush=True)
+            print(f"  realtime 100 Hz, seen by a subscriber: {rt['rate_hz']:.2f} Hz, arrival jitter p99 "
+                  f"{rt['jitter_p99_ms']:.3f} ms, odom->command latency p99 {rt['latency_p99_ms']:.3f} ms "
+                  f"(median {rt['latency_median_ms']:.3f} ms, {rt['commands_observed']} commands)", flush=True)
     finally:
         rclpy.try_shutdown()
     return 0

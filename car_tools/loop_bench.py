@@ -6,12 +6,14 @@ as the peer, so the ratio compares like with like:
 - ping-pong: this process publishes ``ping`` (std_msgs/Header), a peer process echoes it on
   ``pong``; rate = round trips per second.
 - lockstep: a ``simulator`` process in lockstep; this process is the echo controller (pairs
-  ``odom`` and ``joint_states`` by stamp, answers each state with a zero ``drive_cmd``);
+  ``odom`` and ``joint_states`` by stamp, read from the raw messages, and answers each state with a
+  zero ``drive_cmd``);
   rate = simulator steps per second.
 """
 from __future__ import annotations
 
 import os
+import struct
 import sys
 import time
 
@@ -94,7 +96,7 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
     from sensor_msgs.msg import JointState
 
     from car_sim.fast_wait import SubscriptionPoller
-    from car_sim.ros_messages import make_drive_cmd, time_to_ns
+    from car_sim.ros_messages import make_drive_cmd
 
     duration = steps * control_period
     processes.start_node("simulator", ["-p", f"control_period:={control_period}", "-p", f"duration:={duration}",
@@ -105,8 +107,9 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
     pending: dict[int, int] = {}
     state = {"answered": 0, "first": None, "last": None, "last_stamp": -1}
 
-    def on_state(msg) -> None:
-        stamp = time_to_ns(msg.header.stamp)
+    def on_state(data: bytes) -> None:
+        stamp = struct.unpack_from("<iI", data, 4)
+        stamp = stamp[0] * 1_000_000_000 + stamp[1]  # header.stamp, the first field of both messages
         if pending.pop(stamp, None) is None:
             pending[stamp] = 1
             return
@@ -120,8 +123,8 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
         state["answered"] += 1
         pub.publish(make_drive_cmd(stamp, 0.0, 0.0))
 
-    subs = [node.create_subscription(Odometry, "odom", on_state, qos),
-            node.create_subscription(JointState, "joint_states", on_state, qos)]
+    subs = [node.create_subscription(Odometry, "odom", on_state, qos, raw=True),
+            node.create_subscription(JointState, "joint_states", on_state, qos, raw=True)]
     # A /clock listener like every use_sim_time node has (serviced off the hot path).
     node.create_subscription(Clock, "/clock", lambda msg: None,
                              QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))

@@ -88,8 +88,7 @@ def _progress(clock_ns: int | None, total: float, started: float) -> str:
 def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None = None) -> dict[str, Any]:
     """Run ``scenario`` over ROS into ``out_dir``; returns the metrics."""
     import rclpy
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
+    from diagnostic_msgs.msg import DiagnosticArray
 
     from car_sim.bag.export import trajectory_from_bag
     from car_tools.report import write_run_outputs
@@ -114,15 +113,22 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         procs.start_node("planner", planner_args(scenario))
         procs.start_node("controller", controller_args(scenario, mode))
         sim = procs.start_node("simulator", simulator_args(scenario, 2, mode))
-        # A light observer for progress output: /clock, best effort, depth 1.
+        # A light observer for progress output: the simulator's 1 Hz /diagnostics (not /clock,
+        # whose 1 kHz wake-ups would take CPU from the loop).
         os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
         context = rclpy.Context()
         rclpy.init(context=context)
         node = rclpy.create_node("car_run_observer", context=context)
         last = {"clock": None}
-        node.create_subscription(Clock, "/clock", lambda m: last.__setitem__(
-            "clock", m.clock.sec * 1_000_000_000 + m.clock.nanosec),
-            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+        def on_diagnostics(msg: DiagnosticArray) -> None:
+            for status in msg.status:
+                if status.name == "simulator":
+                    values = {kv.key: kv.value for kv in status.values}
+                    if "sim_time" in values:
+                        last["clock"] = int(round(float(values["sim_time"]) * 1e9))
+
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
         next_print = time.monotonic() + 1.0

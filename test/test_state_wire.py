@@ -1,0 +1,75 @@
+"""The hot-path CDR decoders agree with rclpy's own serialization, and refuse garbage."""
+import math
+import struct
+import random
+
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+
+from car_sim.state_wire import decode_joint_state, decode_odom
+
+
+def random_odom(rng: random.Random) -> Odometry:
+    m = Odometry()
+    m.header.stamp.sec = rng.randint(0, 2**31 - 1)
+    m.header.stamp.nanosec = rng.randint(0, 999_999_999)
+    m.header.frame_id = "o" * rng.randint(0, 9)
+    m.child_frame_id = "b" * rng.randint(0, 9)
+    p = m.pose.pose
+    p.position.x, p.position.y, p.position.z = (rng.uniform(-1e3, 1e3) for _ in range(3))
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (rng.uniform(-1, 1) for _ in range(4))
+    m.twist.twist.linear.x = rng.uniform(-5, 5)
+    return m
+
+
+def test_odometry_fields_equal_what_was_serialized():
+    rng = random.Random(1)
+    for _ in range(300):
+        m = random_odom(rng)
+        d = decode_odom(serialize_message(m))
+        p = m.pose.pose
+        assert d == (m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, p.position.x, p.position.y,
+                     p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+
+
+def test_joint_state_fields_equal_what_was_serialized():
+    rng = random.Random(2)
+    for _ in range(300):
+        m = JointState()
+        m.header.stamp.sec = rng.randint(0, 1000)
+        m.header.stamp.nanosec = rng.randint(0, 999_999_999)
+        m.header.frame_id = "f" * rng.randint(0, 7)
+        n = rng.randint(0, 4)
+        m.name = ["j" * rng.randint(1, 8) for _ in range(n)]
+        m.position = [rng.uniform(-3, 3) for _ in range(rng.choice([0, n, n + 1]))]
+        m.velocity = [rng.uniform(-3, 3) for _ in range(rng.choice([0, n]))]
+        m.effort = [1.0] * rng.randint(0, 2)
+        d = decode_joint_state(serialize_message(m))
+        assert d.stamp_ns == m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        assert d.name == list(m.name)
+        assert d.position == list(m.position) and d.velocity == list(m.velocity)
+
+
+def test_non_finite_values_pass_through_for_the_caller_to_refuse():
+    m = Odometry()
+    m.pose.pose.position.x = math.nan
+    assert math.isnan(decode_odom(serialize_message(m)).x)
+
+
+@pytest.mark.parametrize("data", [b"", b"\x00\x01\x00\x00", b"\x07\x07" + bytes(40), b"\x00\x01\x00\x00" + bytes(12)])
+def test_garbage_is_refused(data):
+    assert decode_odom(data) is None
+    assert decode_joint_state(data) is None
+
+
+def test_truncated_messages_are_refused():
+    m = JointState(name=["drive", "steering"], velocity=[1.0, 2.0])
+    raw = serialize_message(m)
+    # Every cut into the fields the decoder reads (up to the last velocity) is refused.
+    end = raw.rfind(struct.pack("<d", 2.0)) + 8
+    for cut in range(0, end):
+        assert decode_joint_state(raw[:cut]) is None, cut
+    raw = serialize_message(random_odom(random.Random(3)))
+    assert decode_odom(raw[:40]) is None
