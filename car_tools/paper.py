@@ -82,6 +82,13 @@ def _expected_cost(name: str, overrides: Sequence[str]) -> float:
         return 0.0
 
 
+#: Modules the forkserver imports once for all workers.
+PRELOAD_MODULES = ["car_tools.paper", "car_tools.headless", "car_tools.report", "car_tools.figures",
+                   "matplotlib.backends.backend_agg", "car_control.strategies.approximate_linearization",
+                   "car_control.strategies.dynamic_feedback_linearization",
+                   "car_control.strategies.smooth_time_varying", "car_control.strategies.nonsmooth_time_varying"]
+
+
 def _preload() -> None:
     """Import what every worker needs once, before forking."""
     import matplotlib
@@ -136,7 +143,11 @@ def run_paper(out_dir: Path, names: Sequence[str] = PAPER_SCENARIOS, jobs: int =
         for job in jobs_list:
             done(_run_one(job))
     else:
-        ctx = multiprocessing.get_context("fork")
+        # forkserver, not fork: the caller may hold threads (DDS, in a ROS process or a test run)
+        # whose locks a plain fork would copy held. The server imports the modules once and
+        # forks each worker from that clean, single-threaded process.
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(PRELOAD_MODULES)
         with ctx.Pool(jobs) as pool:
             for res in pool.imap_unordered(_run_one, jobs_list, chunksize=1):
                 done(res)
