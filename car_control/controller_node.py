@@ -3,7 +3,7 @@
 A thin ROS shell around :meth:`car_control.strategies.base.Strategy.safe_command`: it pairs
 ``odom`` and ``joint_states`` by header stamp (exact integer nanoseconds), takes the reference its
 strategy needs, and answers each state on ``drive_cmd`` with ``(v1, v2)`` stamped like the state
-(:func:`car_sim.ros_messages.make_drive_cmd`); the law is evaluated at ``t = stamp_ns * 1e-9`` s
+(the message of :func:`car_sim.ros_messages.make_drive_cmd`, serialized by :mod:`car_sim.state_wire`); the law is evaluated at ``t = stamp_ns * 1e-9`` s
 (absolute sim time), exactly as the headless runner does.
 
 Parameters (``--ros-args -p name:=value`` or ``--params-file config/strategies/<name>.yaml``):
@@ -66,6 +66,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import gc
 import math
 import sys
 import time
@@ -88,8 +89,8 @@ from car_control.reference_messages import msg_to_goal, msg_to_path, msg_to_traj
 from car_control.reference_types import ReferenceKind
 from car_control.strategies.base import Strategy, describe_range, validate_gains
 from car_sim.node_params import Param, check_value, coerce, one_of, positive
-from car_sim.ros_messages import STREAM_QOS, make_drive_cmd, state_from_fields
-from car_sim.state_wire import JointStateFields, OdomPose, decode_joint_state, decode_odom
+from car_sim.ros_messages import DRIVE, STEERING, STREAM_QOS, state_from_fields
+from car_sim.state_wire import JointStateEncoder, JointStateFields, OdomPose, decode_joint_state, decode_odom
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
 MODES = (LOCKSTEP, REALTIME)
@@ -276,7 +277,8 @@ class ControllerNode(Node):
         self._odom_wait: dict[int, OdomPose] = {}
         self._js_wait: dict[int, JointStateFields] = {}
         self._last_stamp: int | None = None
-        self._last_cmd: JointState | None = None
+        self._last_cmd: bytes | None = None     # serialized drive_cmd (car_sim.state_wire)
+        self._cmd_wire = JointStateEncoder([DRIVE, STEERING], 0, 2)
         self._latest: tuple[int, OdomPose, JointStateFields] | None = None   # realtime
         self._held: tuple[int, OdomPose, JointStateFields] | None = None     # lockstep, waiting for a reference
         self._missing_since: float | None = None                       # wall time
@@ -476,19 +478,19 @@ class ControllerNode(Node):
             return
         self._publish(self._answer(stamp, odom, js, allow_hold=True))
 
-    def _publish(self, cmd: JointState | None) -> None:
+    def _publish(self, cmd: bytes | None) -> None:
         if cmd is not None:
             self.cmd_pub.publish(cmd)
             self.counts["commands"] += 1
 
-    def _zero(self, stamp: int, reason: str) -> JointState:
+    def _zero(self, stamp: int, reason: str) -> bytes:
         self.zero_reasons[reason] += 1
         self.last_zero_reason = self.zero_now = reason
-        cmd = make_drive_cmd(stamp, 0.0, 0.0)
+        cmd = self._cmd_wire.encode(stamp, (), (0.0, 0.0))
         self._last_stamp, self._last_cmd = stamp, cmd
         return cmd
 
-    def _answer(self, stamp: int, odom: OdomPose, js: JointStateFields, allow_hold: bool) -> JointState | None:
+    def _answer(self, stamp: int, odom: OdomPose, js: JointStateFields, allow_hold: bool) -> bytes | None:
         """The command answering the state at ``stamp`` (cached), or None while it is held."""
         try:
             state, reason = state_from_fields(odom.x, odom.y, odom.qx, odom.qy, odom.qz, odom.qw,
@@ -524,7 +526,7 @@ class ControllerNode(Node):
             if out.guard:
                 self.guard_counts[out.guard] += 1
                 self.last_guard = out.guard
-            cmd = make_drive_cmd(stamp, v1, v2)
+            cmd = self._cmd_wire.encode(stamp, (), (v1, v2))
             self._last_stamp, self._last_cmd = stamp, cmd
             return cmd
         except Exception as exc:  # noqa: BLE001 - a strategy error must not kill the node
@@ -551,7 +553,7 @@ class ControllerNode(Node):
             reason = "no_state" if latest is None else "stale_state"
             self.zero_reasons[reason] += 1
             self.last_zero_reason = self.zero_now = reason
-            self._publish(make_drive_cmd(now, 0.0, 0.0))
+            self._publish(self._cmd_wire.encode(now, (), (0.0, 0.0)))
             return
         if latest[0] != self._last_stamp:  # a state the callback did not answer (held before)
             self._publish(self._answer(*latest, allow_hold=False))
@@ -648,6 +650,10 @@ def main(argv: list[str] | None = None) -> int:
         from car_sim.fast_wait import SubscriptionPoller
 
         poller = SubscriptionPoller(node, [node.odom_sub, node.js_sub], executor)
+    # What exists now (strategies, the reference table) lives for the whole run: keep the cyclic
+    # GC from rescanning it on the hot path.
+    gc.collect()
+    gc.freeze()
     try:
         while rclpy.ok():
             if poller is not None:

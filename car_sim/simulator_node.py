@@ -36,12 +36,12 @@ from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
 
 from car_sim.fast_wait import SubscriptionPoller
-from car_sim.frames import quaternion_to_yaw
+from car_sim.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_sim.models import MODELS
 from car_sim.node_params import Param, declare, finite_list, non_negative, one_of, positive, refuse_read_only
-from car_sim.ros_messages import (NON_FINITE, STREAM_QOS, make_joint_states, make_odom, ns_to_time,
-                                  parse_drive_fields, time_to_ns)
-from car_sim.state_wire import decode_joint_state
+from car_sim.ros_messages import (NON_FINITE, REAR_WHEEL, STEERING, STREAM_QOS, ns_to_time, parse_drive_fields,
+                                  time_to_ns)
+from car_sim.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder, decode_joint_state
 from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore
 from car_sim.vehicle import (ActuatorOptions, DriveCommand, NoiseOptions, Vehicle, VehicleConfig,
                              REALISTIC_ACTUATORS, REALISTIC_NOISE)
@@ -151,9 +151,10 @@ class SimulatorNode(Node):
 
         self._last_publish_wall = 0.0
         self._first_publish_wall: float | None = None
-        self._odom: Odometry | None = None   # messages refilled every step (no allocation)
-        self._joints: JointState | None = None
-        self._clock_msg = Clock()
+        # Serialized-message templates refilled every step (no Python message objects).
+        self._odom_wire = OdomEncoder(self.p["odom_frame"], self.p["base_frame"])
+        self._joints_wire = JointStateEncoder([STEERING, REAR_WHEEL], 2, 2)
+        self._clock_wire = ClockEncoder()
         self._started = False
         self.tick_period = self.core.period / self.p["real_time_factor"]  # wall s per step (realtime)
         if self.p["mode"] == REALTIME:
@@ -167,17 +168,17 @@ class SimulatorNode(Node):
 
     # -- publishing ----------------------------------------------------------------------------
     def publish_state(self) -> None:
+        """odom, joint_states, then /clock for the current instant, serialized straight into
+        templates (car_sim.state_wire): the same messages as car_sim.ros_messages builds."""
         t = self.core.time_ns
         m = self.core.measure()
-        self._odom = make_odom(t, m, self.p["odom_frame"], self.p["base_frame"], self._odom)
-        self.odom_pub.publish(self._odom)
-        self._joints = make_joint_states(t, m, self.wheel_rate_per_speed, self._joints)
-        self.joint_pub.publish(self._joints)
+        _, _, qz, qw = yaw_to_quaternion(m.theta)
+        self.odom_pub.publish(self._odom_wire.encode(t, m.x, m.y, qz, qw, m.drive_velocity, m.yaw_rate))
+        self.joint_pub.publish(self._joints_wire.encode(
+            t, (m.phi, m.rear_wheel_angle), (m.steering_rate, m.drive_velocity * self.wheel_rate_per_speed)))
         # /clock last: the controller answers from odom and joint_states, so publishing the
         # clock overlaps with its work instead of delaying it.
-        clock = self._clock_msg.clock
-        clock.sec, clock.nanosec = int(t // 1_000_000_000), int(t % 1_000_000_000)
-        self.clock_pub.publish(self._clock_msg)
+        self.clock_pub.publish(self._clock_wire.encode(t))
         self._last_publish_wall = time.monotonic()
         if self._first_publish_wall is None:
             self._first_publish_wall = self._last_publish_wall

@@ -108,3 +108,92 @@ def decode_joint_state(data: bytes) -> JointStateFields | None:
     except struct.error:
         return None
     return JointStateFields(sec * 1_000_000_000 + nanosec, names, position, velocity)
+
+
+# -- encoders: fixed-layout messages written into a template -----------------------------------
+
+def _serialize(msg) -> bytes:
+    from rclpy.serialization import serialize_message
+
+    return serialize_message(msg)
+
+
+class OdomEncoder:
+    """Serialized ``nav_msgs/Odometry`` with fixed frame ids: stamp, planar pose, v1 and yaw rate
+    written into a template made by rclpy (so every other byte is rclpy's own)."""
+
+    def __init__(self, frame_id: str, child_frame_id: str):
+        from nav_msgs.msg import Odometry
+
+        msg = Odometry()
+        msg.header.frame_id, msg.child_frame_id = frame_id, child_frame_id
+        self._buf = bytearray(_serialize(msg))
+        e = _endian(bytes(self._buf))
+        if e != "<":
+            raise RuntimeError("expected little-endian CDR from rclpy")
+        o = _string_end(self._buf, e, 8)
+        o = _string_end(self._buf, e, o)
+        self._pose = _HEADER + ((o + 7) & ~7)          # position x, y, z, orientation x, y, z, w
+        self._twist = self._pose + 8 * (7 + 36)          # twist.linear x, y, z, angular x, y, z
+
+    def encode(self, stamp_ns: int, x: float, y: float, qz: float, qw: float,
+               drive_velocity: float, yaw_rate: float) -> bytes:
+        buf = self._buf
+        struct.pack_into("<iI", buf, _HEADER, stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+        struct.pack_into("<7d", buf, self._pose, x, y, 0.0, 0.0, 0.0, qz, qw)
+        struct.pack_into("<d", buf, self._twist, drive_velocity)
+        struct.pack_into("<d", buf, self._twist + 40, yaw_rate)
+        return bytes(buf)
+
+
+class JointStateEncoder:
+    """Serialized ``sensor_msgs/JointState`` with fixed names and array lengths."""
+
+    def __init__(self, names: list[str], positions: int, velocities: int):
+        from sensor_msgs.msg import JointState
+
+        msg = JointState(name=list(names), position=[0.0] * positions, velocity=[0.0] * velocities)
+        self._buf = bytearray(_serialize(msg))
+        self._np, self._nv = positions, velocities
+        fields = decode_joint_state(bytes(self._buf))
+        if fields is None or fields.name != list(names):
+            raise RuntimeError("JointState template does not decode")
+        # Offsets of the position and velocity doubles, found by walking the layout once.
+        e = "<"
+        o = _string_end(self._buf, e, 8)
+        o = (o + 3) & ~3
+        o += 4
+        for _ in names:
+            o = _string_end(self._buf, e, o)
+        self._position, o = self._array_offset(o, positions)
+        self._velocity, o = self._array_offset(o, velocities)
+        self._pfmt, self._vfmt = f"<{positions}d", f"<{velocities}d"
+
+    @staticmethod
+    def _array_offset(o: int, n: int) -> tuple[int, int]:
+        o = ((o + 3) & ~3) + 4
+        if n:
+            o = (o + 7) & ~7
+        return _HEADER + o, o + 8 * n
+
+    def encode(self, stamp_ns: int, positions=(), velocities=()) -> bytes:
+        buf = self._buf
+        struct.pack_into("<iI", buf, _HEADER, stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+        if self._np:
+            struct.pack_into(self._pfmt, buf, self._position, *positions)
+        if self._nv:
+            struct.pack_into(self._vfmt, buf, self._velocity, *velocities)
+        return bytes(buf)
+
+
+class ClockEncoder:
+    """Serialized ``rosgraph_msgs/Clock``."""
+
+    def __init__(self):
+        from rosgraph_msgs.msg import Clock
+
+        self._buf = bytearray(_serialize(Clock()))
+
+    def encode(self, stamp_ns: int) -> bytes:
+        struct.pack_into("<iI", self._buf, _HEADER, stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+        return bytes(self._buf)

@@ -4,8 +4,9 @@ Prints (all measured now, on this machine):
 1. the bare rclpy ping-pong rate between two processes (round trips/s);
 2. the lockstep loop of the simulator against a trivial echo controller (steps/s) and its ratio
    to the ping-pong (issue goal: >= 0.6);
-3. the full lockstep loop (simulator, planner, controller, recorder) on a chapter scenario at
-   1 kHz control: steps/s, real-time factor, and its ratio to the ping-pong;
+3. the full lockstep loop (simulator, planner, controller) on a chapter scenario at 1 kHz
+   control: steps/s, real-time factor, and its ratio to the ping-pong; then the same scenario as a
+   whole ``car run`` with the recorder on (a third busy process on the same cores);
 4. realtime mode at 100 Hz: the achieved state rate, the 99th percentile of the period jitter,
    and of the odom-to-command latency (seen by a separate observer process... this one).
 """
@@ -41,14 +42,27 @@ def _sim_rate_from_log(log: Path) -> tuple[int, float]:
     return int(m.group(1)), float(m.group(2))
 
 
-def full_loop(scenario_name: str, duration: float, domain: int) -> dict:
-    from car_tools.ros_run import run_ros
+def full_loop(scenario_name: str, duration: float, domain: int, record: bool) -> dict:
+    """The lockstep loop of a chapter scenario: simulator, planner and controller processes.
+
+    With ``record`` it is a whole ``car run`` (recorder on, outputs written from the bag);
+    the rate is the simulator's own count of steps over its loop's wall time either way.
+    """
+    from car_tools.processes import ProcessGroup, ros_environment
+    from car_tools.ros_run import controller_args, planner_args, run_ros, simulator_args
     from car_tools.scenario import load_scenario
 
     scenario = load_scenario(scenario_name, [f"duration={duration}", "control_period=0.001"])
     out = Path(tempfile.mkdtemp(prefix="car_bench_"))
-    args = argparse.Namespace(mode="lockstep", domain_id=domain, no_figures=True, quiet=True, timeout=None)
-    run_ros(scenario, out, args)
+    if record:
+        args = argparse.Namespace(mode="lockstep", domain_id=domain, no_figures=True, quiet=True, timeout=None)
+        run_ros(scenario, out, args)
+    else:
+        with ProcessGroup(ros_environment(domain), log_dir=out / "logs") as procs:
+            procs.start_node("planner", planner_args(scenario))
+            procs.start_node("controller", controller_args(scenario, "lockstep"))
+            sim = procs.start_node("simulator", simulator_args(scenario, 1, "lockstep"))
+            sim.wait(60 + 60 * duration)
     steps, wall = _sim_rate_from_log(out / "logs" / "simulator.log")
     return {"steps": steps, "wall_s": wall, "steps_per_s": steps / wall, "real_time_factor": steps * 0.001 / wall,
             "out": str(out)}
@@ -141,9 +155,13 @@ def run(args: argparse.Namespace) -> int:
             print(f"  lockstep, simulator + echo controller: {echo:8.0f} steps/s   ratio {echo / pp:.2f} (goal >= 0.6)",
                   flush=True)
         if "full" not in args.skip:
-            full = full_loop(args.scenario, args.duration, domain)
-            print(f"  lockstep full loop ({args.scenario}, 1 kHz, recorder on): {full['steps_per_s']:8.0f} steps/s, "
-                  f"real-time factor {full['real_time_factor']:.2f}, ratio {full['steps_per_s'] / pp:.2f} (goal >= 0.6)",
+            full = full_loop(args.scenario, args.duration, domain, record=False)
+            print(f"  lockstep full loop ({args.scenario}, 1 kHz; simulator, planner, controller): "
+                  f"{full['steps_per_s']:8.0f} steps/s, real-time factor {full['real_time_factor']:.2f}, "
+                  f"ratio {full['steps_per_s'] / pp:.2f} (goal >= 0.6)", flush=True)
+            full = full_loop(args.scenario, args.duration, domain, record=True)
+            print(f"  the same as a whole `car run` (recorder on):  {full['steps_per_s']:8.0f} steps/s, "
+                  f"real-time factor {full['real_time_factor']:.2f}, ratio {full['steps_per_s'] / pp:.2f}",
                   flush=True)
         if "realtime" not in args.skip:
             with ProcessGroup(env, log_dir=Path(tempfile.mkdtemp(prefix="car_bench_rt_"))) as procs:

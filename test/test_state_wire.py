@@ -73,3 +73,36 @@ def test_truncated_messages_are_refused():
         assert decode_joint_state(raw[:cut]) is None, cut
     raw = serialize_message(random_odom(random.Random(3)))
     assert decode_odom(raw[:40]) is None
+
+
+def test_encoders_write_what_rclpy_reads_back_as_the_same_message():
+    # Compared after rclpy's own deserialization: CDR padding bytes are unspecified (rclpy
+    # leaves them uninitialised), so byte equality is not the contract.
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from car_sim.frames import yaw_to_quaternion
+    from car_sim.ros_messages import make_drive_cmd, make_joint_states, make_odom
+    from car_sim.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder
+    from car_sim.vehicle import Measurement
+
+    rng = random.Random(4)
+    odom_enc = OdomEncoder("odom", "base_link")
+    js_enc = JointStateEncoder(["steering", "rear_wheel"], 2, 2)
+    cmd_enc = JointStateEncoder(["drive", "steering"], 0, 2)
+    clock_enc = ClockEncoder()
+    for _ in range(200):
+        stamp = rng.randint(0, 10**12)
+        m = Measurement(*(rng.uniform(-10, 10) for _ in range(8)))
+        _, _, qz, qw = yaw_to_quaternion(m.theta)
+        assert deserialize_message(odom_enc.encode(stamp, m.x, m.y, qz, qw, m.drive_velocity, m.yaw_rate),
+                                   Odometry) == make_odom(stamp, m)
+        assert deserialize_message(js_enc.encode(stamp, (m.phi, m.rear_wheel_angle),
+                                                 (m.steering_rate, m.drive_velocity / 0.3)),
+                                   JointState) == make_joint_states(stamp, m, 1 / 0.3)
+        v1, v2 = rng.uniform(-5, 5), rng.uniform(-5, 5)
+        assert deserialize_message(cmd_enc.encode(stamp, (), (v1, v2)), JointState) == make_drive_cmd(stamp, v1, v2)
+        c = Clock()
+        c.clock.sec, c.clock.nanosec = stamp // 10**9, stamp % 10**9
+        assert deserialize_message(clock_enc.encode(stamp), Clock) == c
