@@ -99,3 +99,26 @@ def clamp_steering(phi: float, margin: float) -> tuple[float, bool]:
     if abs(phi) <= limit:
         return phi, False
     return math.copysign(limit, phi), True
+
+
+#: Smallest distance of |phi| from pi/2 used by the chained-form laws (tan(phi) finite), rad.
+STEERING_MARGIN = 1e-6
+
+
+def guarded_chained_state(state: tuple[float, float, float, float], wheelbase: float, heading_margin: float
+                          ) -> tuple[ChainedState, float, float, list[str]]:
+    """Eq. (8) of ``state`` with both singularity guards applied.
+
+    Returns ``(x1..x4, theta_used, phi_used, guards)``: theta is moved to ``|cos theta| >=
+    heading_margin`` (guard ``chained_singularity``) and phi to ``|phi| <= pi/2 - STEERING_MARGIN``
+    (guard ``steering_singularity``); the inputs must go back through (9) with the same angles.
+    """
+    x, y, theta, phi = state
+    guards = []
+    theta_c, moved = clamp_heading_for_chained(theta, heading_margin)
+    if moved:
+        guards.append("chained_singularity")
+    phi_c, limited = clamp_steering(phi, STEERING_MARGIN)
+    if limited:
+        guards.append("steering_singularity")
+    return to_chained(x, y, theta_c, phi_c, wheelbase), theta_c, phi_c, guards

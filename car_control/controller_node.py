@@ -66,7 +66,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import gc
 import math
 import sys
 import time
@@ -88,6 +87,7 @@ from car_control import strategies as registry
 from car_control.reference_messages import msg_to_goal, msg_to_path, msg_to_trajectory
 from car_control.reference_types import ReferenceKind
 from car_control.strategies.base import Strategy, describe_range, validate_gains
+from car_sim.node_main import create_node, freeze_heap
 from car_sim.node_params import Param, check_value, coerce, one_of, positive
 from car_sim.ros_messages import DRIVE, STEERING, STREAM_QOS, state_from_fields
 from car_sim.state_wire import JointStateEncoder, JointStateFields, OdomPose, decode_joint_state, decode_odom
@@ -621,28 +621,9 @@ class ControllerNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    if argv is None:
-        argv = sys.argv
-    if "--help" in argv[1:] or "-h" in argv[1:]:
-        print(__doc__)
-        print(describe_parameters())
-        return 0
-    try:
-        rclpy.init(args=argv)
-    except Exception as exc:  # noqa: BLE001 - e.g. an unparsable -p value
-        print(f"controller: error: {exc}", file=sys.stderr)
-        return 2
-    node = None
-    try:
-        node = ControllerNode()
-    except ValueError as exc:
-        print(f"controller: error: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    except Exception as exc:  # noqa: BLE001 - e.g. a parameter of the wrong type in a params file
-        print(f"controller: error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
+    node, code = create_node("controller", ControllerNode, argv, lambda: f"{__doc__}\n{describe_parameters()}")
+    if node is None:
+        return code
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     poller = None
@@ -650,10 +631,7 @@ def main(argv: list[str] | None = None) -> int:
         from car_sim.fast_wait import SubscriptionPoller
 
         poller = SubscriptionPoller(node, [node.odom_sub, node.js_sub], executor)
-    # What exists now (strategies, the reference table) lives for the whole run: keep the cyclic
-    # GC from rescanning it on the hot path.
-    gc.collect()
-    gc.freeze()
+    freeze_heap()
     try:
         while rclpy.ok():
             if poller is not None:

@@ -72,6 +72,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_control import reference_builder
 from car_control.reference_messages import goal_to_msg, path_to_msg, trajectory_to_msg
+from car_sim.node_main import create_node
 from car_sim.node_params import Param, check_value, coerce, finite_list, one_of, positive
 
 KINDS = reference_builder.KINDS
@@ -310,29 +311,9 @@ class PlannerNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    if argv is None:
-        argv = sys.argv
-    if "--help" in argv[1:] or "-h" in argv[1:]:
-        print(__doc__)
-        return 0
-    try:
-        rclpy.init(args=argv)
-    except Exception as exc:  # noqa: BLE001 - e.g. an unparsable -p value
-        print(f"planner: error: {exc}", file=sys.stderr)
-        return 2
-    node = None
-    try:
-        node = PlannerNode()
-    except ValueError as exc:
-        print(f"planner: error: {exc}", file=sys.stderr)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        return 2
-    except Exception as exc:  # noqa: BLE001 - e.g. a malformed --params-file value type
-        print(f"planner: error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
+    node, code = create_node("planner", PlannerNode, argv, lambda: __doc__)
+    if node is None:
+        return code
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):

@@ -22,7 +22,6 @@ Example::
 """
 from __future__ import annotations
 
-import gc
 import math
 import sys
 import time
@@ -38,6 +37,7 @@ from nav_msgs.msg import Odometry
 from car_sim.fast_wait import SubscriptionPoller
 from car_sim.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_sim.models import MODELS
+from car_sim.node_main import create_node, freeze_heap
 from car_sim.node_params import Param, declare, finite_list, non_negative, one_of, positive, refuse_read_only
 from car_sim.ros_messages import (NON_FINITE, REAR_WHEEL, STEERING, STREAM_QOS, ns_to_time, parse_drive_fields,
                                   time_to_ns)
@@ -121,6 +121,12 @@ def vehicle_config(p: dict) -> VehicleConfig:
         seed=p["noise_seed"])
     return VehicleConfig(wheelbase=p["wheelbase"], model=p["model"], wheel_radius=p["wheel_radius"],
                          substeps=p["substeps"], actuators=act, noise=noise)
+
+
+def help_text() -> str:
+    lines = [__doc__, "Parameters (--ros-args -p name:=value):"]
+    lines += [f"  {p.name:24s} default {p.default!r:22s} {p.description} Valid: {p.valid}." for p in PARAMETERS]
+    return "\n".join(lines)
 
 
 class SimulatorNode(Node):
@@ -298,29 +304,13 @@ class SimulatorNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    if argv is None:
-        argv = sys.argv
-    if "--help" in argv[1:] or "-h" in argv[1:]:
-        print(__doc__)
-        print("Parameters (--ros-args -p name:=value):")
-        for p in PARAMETERS:
-            print(f"  {p.name:24s} default {p.default!r:22s} {p.description} Valid: {p.valid}.")
-        return 0
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = SimulatorNode()
-    except ValueError as exc:
-        print(f"simulator: error: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
+    node, code = create_node("simulator", SimulatorNode, argv, help_text)
+    if node is None:
+        return code
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     poller = SubscriptionPoller(node, [node.drive_sub], executor)
-    # Objects made so far live for the whole run: keep the cyclic GC from scanning them on the
-    # hot path (its pauses show up as period jitter in realtime mode).
-    gc.collect()
-    gc.freeze()
+    freeze_heap()
     lockstep = node.core.mode == LOCKSTEP
     next_tick = time.monotonic() + node.tick_period
     try:

@@ -23,13 +23,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from car_control.chained import (chained_inputs_to_car, clamp_heading_for_chained, clamp_steering,
-                                  to_chained)
+from car_control.chained import chained_inputs_to_car, guarded_chained_state
 from car_control.reference_types import ReferenceKind
 from car_control.references import car_reference, chained_reference, tracking_errors
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 
-STEERING_MARGIN = 1e-6  # rad from pi/2
 
 
 @dataclass(frozen=True)
@@ -78,14 +76,8 @@ class ApproximateLinearization(Strategy):
         ref = chained_reference(sample, l)
         if ref.guard:
             guards.append("reference_" + ref.guard)
-        x, y, theta, phi = state
-        theta_c, moved = clamp_heading_for_chained(theta, g.chained_margin)
-        if moved:
-            guards.append("chained_singularity")
-        phi_c, limited = clamp_steering(phi, STEERING_MARGIN)
-        if limited:
-            guards.append("steering_singularity")
-        x1, x2, x3, x4 = to_chained(x, y, theta_c, phi_c, l)
+        (x1, x2, x3, x4), theta_c, phi_c, state_guards = guarded_chained_state(state, l, g.chained_margin)
+        guards += state_guards
         e1, e2, e3, e4 = ref.x1 - x1, ref.x2 - x2, ref.x3 - x3, ref.x4 - x4
         ud1, ud2 = ref.u1, ref.u2
         k1, k2, k3, k4 = self._k

@@ -36,14 +36,12 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from car_control.chained import (chained_inputs_to_car, clamp_heading_for_chained, clamp_steering,
-                                  to_chained)
+from car_control.chained import STEERING_MARGIN, chained_inputs_to_car, clamp_steering, guarded_chained_state
 from car_control.chained_general import ChainedOutputMap, advance_integrator_chain
 from car_control.reference_types import ReferenceKind
 from car_control.references import car_reference, tracking_errors
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 
-STEERING_MARGIN = 1e-6  # rad from pi/2
 
 
 @dataclass(frozen=True)
@@ -126,14 +124,8 @@ class DynamicFeedbackLinearization(Strategy):
         self._advance(t, s, s.dx, s.ddx)                         # (44) at t0: xi = (xd', xd'')
         if self._threshold(s.dx, s.direction):
             guards.append("xi1_reset")
-        x, y, theta, phi = state
-        theta_c, moved = clamp_heading_for_chained(theta, g.chained_margin)
-        if moved:
-            guards.append("chained_singularity")
-        phi_c, limited = clamp_steering(phi, STEERING_MARGIN)
-        if limited:
-            guards.append("steering_singularity")
-        xc = to_chained(x, y, theta_c, phi_c, l)
+        xc, theta_c, phi_c, state_guards = guarded_chained_state(state, l, g.chained_margin)
+        guards += state_guards
         xi1, xi2 = self._xi
         if self._map is None:                                     # (44)
             z1 = (xc[0], xi1, xi2)

@@ -27,12 +27,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from car_control.chained import clamp_steering
+from car_control.chained import STEERING_MARGIN, clamp_steering
 from car_control.reference_types import ReferenceKind
 from car_control.references import car_reference, tracking_errors
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
-STEERING_MARGIN = 1e-6  # rad from pi/2
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,41 @@
+"""Start-up shared by the project's executables: ``--help``, ``rclpy.init`` and building the node,
+with a one-line message and exit code 2 for anything the user got wrong (bad ``-p`` values,
+refused parameters, a malformed params file) instead of a traceback."""
+from __future__ import annotations
+
+import gc
+import sys
+from typing import Callable, TypeVar
+
+import rclpy
+
+NodeT = TypeVar("NodeT")
+
+
+def create_node(executable: str, factory: Callable[[], NodeT], argv: list[str] | None,
+                help_text: Callable[[], str]) -> tuple[NodeT | None, int]:
+    """``(node, 0)``, or ``(None, exit_code)`` after printing help (0) or the error (2)."""
+    argv = sys.argv if argv is None else argv
+    if "--help" in argv[1:] or "-h" in argv[1:]:
+        print(help_text())
+        return None, 0
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # noqa: BLE001 - e.g. an unparsable -p value
+        print(f"{executable}: error: {exc}", file=sys.stderr)
+        return None, 2
+    try:
+        return factory(), 0
+    except ValueError as exc:
+        print(f"{executable}: error: {exc}", file=sys.stderr)
+    except Exception as exc:  # noqa: BLE001 - e.g. a parameter of the wrong type in a params file
+        print(f"{executable}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+    rclpy.try_shutdown()
+    return None, 2
+
+
+def freeze_heap() -> None:
+    """Objects made at start-up live for the whole run: keep the cyclic GC from rescanning them
+    on the hot path (its pauses would show as loop jitter)."""
+    gc.collect()
+    gc.freeze()
