@@ -199,6 +199,9 @@ class SimulatorNode(Node):
                   "accepted_commands": str(c.accepted), "dropped_commands": str(sum(c.dropped.values())),
                   "watchdog_trips": str(c.watchdog.trips), "realtime_overruns": str(self.overruns)}
         values.update({f"dropped_{k}": str(v) for k, v in sorted(c.dropped.items())})
+        values.update({f"guard_{k}": str(v) for k, v in sorted(c.vehicle.guards.items())})
+        if c.vehicle.guards:
+            status.level = DiagnosticStatus.WARN
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = ns_to_time(c.time_ns)

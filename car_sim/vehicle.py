@@ -7,13 +7,16 @@ from __future__ import annotations
 
 import math
 import random
-from collections import deque
+from collections import Counter, deque
 from dataclasses import dataclass, field, replace
 
 from car_sim.integrate import State, integrate, rk4_step
 from car_sim.models import get_model
 
 INF = math.inf
+#: The model's own singularity: tan(phi) is unbounded at phi = +-pi/2 (eq. 4). Even the ideal car
+#: keeps |phi| <= this, and reports when it had to (``Vehicle.guards``).
+PHYSICAL_STEERING_LIMIT = 0.5 * math.pi - 1e-3
 
 
 @dataclass(frozen=True)
@@ -129,6 +132,8 @@ class Vehicle:
             raise ValueError(f"initial_state must be 4 finite numbers [x, y, theta, phi], got {initial_state!r}")
         self.config = config
         self._f = get_model(config.model)
+        self._angle_limit = min(config.actuators.steering_angle_limit, PHYSICAL_STEERING_LIMIT)
+        self.guards: Counter[str] = Counter()  # singularity guards that acted, by name
         self.reset(initial_state)
 
     def reset(self, state: State) -> None:
@@ -189,9 +194,17 @@ class Vehicle:
                 v2 = self._respect_angle_limit(q[3], v2)
                 q = rk4_step(self._f, q, v1, v2, wheelbase, h)
             v2 = (q[3] - self.state[3]) / period
-        lim = act.steering_angle_limit
+        lim = self._angle_limit
         if abs(q[3]) > lim:
+            if lim == PHYSICAL_STEERING_LIMIT:
+                self.guards["steering_singularity"] += 1
             q = (q[0], q[1], q[2], math.copysign(lim, q[3]))
+        if not all(math.isfinite(v) for v in q):
+            # A finite command can still overflow (an absurd speed): never let it into the state.
+            self.guards["non_finite_state"] += 1
+            self.applied = STOP
+            self.applied_steering_rate = 0.0
+            return self.state
         self.applied = DriveCommand(v1, v2)
         self.applied_steering_rate = v2
         self.rear_wheel_angle += v1 * period / self.config.wheel_radius
@@ -199,7 +212,7 @@ class Vehicle:
         return q
 
     def _respect_angle_limit(self, phi: float, rate: float) -> float:
-        lim = self.config.actuators.steering_angle_limit
+        lim = self._angle_limit
         if (phi >= lim and rate > 0) or (phi <= -lim and rate < 0):
             return 0.0
         return rate

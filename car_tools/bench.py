@@ -144,7 +144,9 @@ def run(args: argparse.Namespace) -> int:
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH")
                        if k in env})
     print(f"car bench: ROS_DOMAIN_ID={domain}, {os.cpu_count()} cores", flush=True)
-    rclpy.init()
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # Ctrl-C: KeyboardInterrupt, clean stop
     try:
         with ProcessGroup(env) as procs:
             pp = ping_pong_rate(procs)

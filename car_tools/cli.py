@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 
 #: subcommand -> (module, one-line help)
@@ -32,8 +33,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame) -> None:
+    """SIGTERM as Ctrl-C, so that every command stops the processes it started."""
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    signal.signal(signal.SIGTERM, _terminate)
     parser = build_parser()
     # Parse only the command name first, then let its module define the rest.
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in SUBCOMMANDS:

@@ -89,6 +89,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
     """Run ``scenario`` over ROS into ``out_dir``; returns the metrics."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.signals import SignalHandlerOptions
 
     from car_sim.bag.export import trajectory_from_bag
     from car_tools.report import write_run_outputs
@@ -117,7 +118,9 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         # whose 1 kHz wake-ups would take CPU from the loop).
         os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
         context = rclpy.Context()
-        rclpy.init(context=context)
+        # Keep Python's own SIGINT handling: Ctrl-C raises KeyboardInterrupt here, and leaving the
+        # ProcessGroup stops every process (rclpy's handler would only shut the context down).
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
         node = rclpy.create_node("car_run_observer", context=context)
         last = {"clock": None}
 

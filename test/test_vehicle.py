@@ -72,3 +72,20 @@ def test_invalid_config_refused_naming_the_field(field, value):
 def test_non_finite_initial_state_refused():
     with pytest.raises(ValueError, match="initial_state"):
         Vehicle(VehicleConfig(), (0, math.inf, 0, 0))
+
+
+def test_steering_singularity_of_the_model_is_guarded_and_reported():
+    from car_sim.vehicle import PHYSICAL_STEERING_LIMIT
+
+    v = Vehicle(VehicleConfig(), (0, 0, 0, 1.5))
+    drive(v, DriveCommand(1.0, 5.0), 100)  # steers into phi = pi/2, where tan(phi) is unbounded
+    assert v.state[3] == pytest.approx(PHYSICAL_STEERING_LIMIT)
+    assert all(math.isfinite(x) for x in v.state) and v.guards["steering_singularity"] > 0
+
+
+def test_an_overflowing_command_never_reaches_the_state():
+    v = Vehicle(VehicleConfig(), (0, 0, 0, 0.0))
+    for _ in range(3):
+        v.step(DriveCommand(1e308, 0.0), 10.0)  # 1e309 m: overflows to inf
+    assert all(math.isfinite(x) for x in v.state) and v.guards["non_finite_state"] > 0
+    assert all(math.isfinite(x) for x in (v.measure().x, v.measure().yaw_rate))
