@@ -14,9 +14,11 @@ Parameters: ``output`` (bag folder), ``topics`` (string list, empty = all), ``re
 from __future__ import annotations
 
 import re
+import signal
 import sys
 import time
 from datetime import datetime
+from typing import Callable
 
 import rclpy
 import rclpy.executors
@@ -24,6 +26,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from car_sim.fast_wait import SubscriptionPoller
 from car_sim.bag import qos as qos_yaml
@@ -156,18 +159,22 @@ class RecorderNode(Node):
         self.writer.close()
 
 
-def spin_batched(node: "RecorderNode", batch_period: float = 0.005) -> None:
-    """Spin the recorder so that each wake-up takes many messages.
+def spin_batched(node: "RecorderNode", stop: Callable[[], bool], batch_period: float = 0.005,
+                 drain_quiet: float = 0.3) -> None:
+    """Spin the recorder so that each wake-up takes many messages, until ``stop()``; then drain.
 
     Waking once per message costs the executor's wait-set round trip for every message (~0.3 ms
     in rclpy), which at 4000 msg/s takes a core from the loop being recorded. Instead the
     recorder waits on its subscriptions only (SubscriptionPoller), takes everything queued, then
     sleeps ``batch_period``; the queues (depth ``qos_depth``) hold what arrives meanwhile.
+    When asked to stop it keeps taking until nothing has arrived for ``drain_quiet`` seconds, so
+    what was queued (or still in flight) when the signal came is in the bag too.
     """
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     poller: SubscriptionPoller | None = None
     known = -1
+    quiet_since: float | None = None
     while rclpy.ok():
         subs = list(node.subscriptions_by_topic.values())
         # With use_sim_time the node clock follows /clock through the time source's own
@@ -178,19 +185,35 @@ def spin_batched(node: "RecorderNode", batch_period: float = 0.005) -> None:
         if len(subs) != known:
             known = len(subs)
             poller = SubscriptionPoller(node, subs, executor, service_period=0.02) if subs else None
+        stopping = stop()
         if poller is None:
+            if stopping:
+                return
             executor.spin_once(timeout_sec=0.05)
             continue
-        poller.poll(0.05)
-        time.sleep(batch_period)
+        handled = poller.poll(0.02 if stopping else 0.05, service=not stopping)
+        if stopping:
+            now = time.monotonic()
+            if handled:
+                quiet_since = None
+            elif quiet_since is None:
+                quiet_since = now
+            elif now - quiet_since >= drain_quiet:
+                return
+        else:
+            time.sleep(batch_period)
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
+    # SIGINT and SIGTERM only ask to stop; the loop then drains the queues and closes the bag.
+    stop_requested: list[int] = []
+    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
     node = None
     try:
         node = RecorderNode()
-        spin_batched(node)
+        spin_batched(node, lambda: bool(stop_requested))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:

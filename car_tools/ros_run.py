@@ -157,10 +157,15 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
             code = procs.stop(name, timeout=10.0)
             if name == "recorder" and code not in (0, None, -2):
                 raise RuntimeError(f"recorder exited with code {code}; see {log_dir / 'recorder.log'}")
-    arrays = trajectory_from_bag(bag_dir)
+    gaps: dict[str, int] = {}
+    arrays = trajectory_from_bag(bag_dir, gaps=gaps)
     expected = scenario.steps + 1
     extra = {"mode": mode, "transport": "ros", "wall_time_s": round(wall, 3), "states": int(len(arrays["t"])),
-             "expected_states": expected, "real_time_factor": round(scenario.duration / wall, 3) if wall else None}
-    if len(arrays["t"]) != expected:
-        print(f"[car run] warning: the bag holds {len(arrays['t'])} states, expected {expected}", file=sys.stderr)
+             "expected_states": expected, "real_time_factor": round(scenario.duration / wall, 3) if wall else None,
+             "states_without_joint_states": gaps["without_joint_states"],
+             "states_without_command": gaps["without_command"]}
+    if len(arrays["t"]) != expected or gaps["without_joint_states"] or gaps["without_command"]:
+        print(f"[car run] warning: the bag holds {len(arrays['t'])} states (expected {expected}); "
+              f"{gaps['without_joint_states']} without joint_states, {gaps['without_command']} without a "
+              f"command: the recorder missed messages", file=sys.stderr)
     return write_run_outputs(out_dir, arrays, scenario, figures=not getattr(args, "no_figures", False), extra=extra)

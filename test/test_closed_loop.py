@@ -43,7 +43,8 @@ def test_ros_lockstep_run_equals_headless_run(name, tmp_path, ros_domain_id):
     scenario = load_scenario(name, overrides)
     run_headless(scenario, tmp_path / "headless", figures=False)
     args = argparse.Namespace(mode="lockstep", domain_id=ros_domain_id, no_figures=True, quiet=True, timeout=600)
-    run_ros(scenario, tmp_path / "ros", args)
+    metrics = run_ros(scenario, tmp_path / "ros", args)
+    assert metrics["run"]["states_without_joint_states"] == metrics["run"]["states_without_command"] == 0
     a, b = read_csv(tmp_path / "ros" / "trajectory.csv"), read_csv(tmp_path / "headless" / "trajectory.csv")
     assert len(a) == len(b) == scenario.steps + 1
     for column in a.dtype.names:

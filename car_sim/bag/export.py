@@ -44,13 +44,15 @@ def _index_of(names, wanted: str, default: int) -> int:
         return default
 
 
-def trajectory_from_bag(path: str | Path, namespace: str = "") -> dict[str, np.ndarray]:
+def trajectory_from_bag(path: str | Path, namespace: str = "", gaps: dict[str, int] | None = None
+                        ) -> dict[str, np.ndarray]:
     """Arrays ``t, x, y, theta, phi, v1, v2`` (SI units), one entry per odometry message.
 
     ``t`` is the odometry header stamp (s). ``phi`` is the steering position of the joint state
     with the same stamp (linearly interpolated in time if that stamp is missing). ``v1, v2`` come
     from the ``drive_cmd`` stamped with that state time; a state no command answered holds the
     previous command (0 before the first), as the simulator does until its command timeout.
+    Pass a dict as ``gaps`` to learn how many states had no joint state and no command.
     """
     topics = reader.topics(path)
     odom_topic = find_topic(topics, "odom", namespace)
@@ -107,6 +109,10 @@ def trajectory_from_bag(path: str | Path, namespace: str = "") -> dict[str, np.n
         last = commands.get(int(s), last)
         v1[i], v2[i] = last
     out["v1"], out["v2"] = v1, v2
+    if gaps is not None:
+        gaps["states"] = n
+        gaps["without_joint_states"] = int(sum(1 for s in stamps if int(s) not in steering))
+        gaps["without_command"] = int(sum(1 for s in stamps if int(s) not in commands))
     return out
 
 
