@@ -46,6 +46,8 @@ def play(node, bag: str, rate: float = 1.0, topics: list[str] | None = None,
     from builtin_interfaces.msg import Time
 
     infos = reader.topics(bag)
+    if topics is not None:  # relative names (odom) mean the bag's absolute ones (/odom)
+        topics = [t if t.startswith("/") or t in infos else "/" + t for t in topics]
     selected = [t for t in infos if topics is None or t in topics]
     if topics is not None:
         unknown = sorted(set(topics) - set(infos))
