@@ -8,20 +8,12 @@ from car_control.chained import from_chained
 from car_control.curves import make_curve
 from car_control.references import car_reference
 from car_control.strategies import make_strategy
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from closed_loop_helpers import closed_loop
 
 FIG_START = from_chained(-2.0, 0.0, math.pi, -1.0, 1.0)
 FIG09 = {"form": "chained", "xi_init": "xi0", "xi0": [1.0, 0.0], "k_a": 15.0, "k_v": 75.0, "k_p": 125.0}
 
 
-def closed_loop(strategy, l, initial, reference, duration, dt=0.001):
-    veh = Vehicle(VehicleConfig(wheelbase=l), initial)
-    rows = []
-    for k in range(int(round(duration / dt))):
-        out = strategy.safe_command(k * dt, veh.state, reference)
-        rows.append((k * dt, veh.state, out))
-        veh.step(DriveCommand(out.drive_velocity, out.steering_rate), dt)
-    return rows
 
 
 def peaks(rows):

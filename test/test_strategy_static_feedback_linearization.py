@@ -8,17 +8,9 @@ from car_control.curves import make_curve
 from car_control.strategies import make_strategy
 from car_control.strategies.static_feedback_linearization import decoupling_matrix, output_point
 from car_sim.models import rear_drive
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from closed_loop_helpers import closed_loop
 
 
-def closed_loop(strategy, l, initial, reference, duration, dt=0.001):
-    veh = Vehicle(VehicleConfig(wheelbase=l), initial)
-    rows = []
-    for k in range(int(round(duration / dt))):
-        out = strategy.safe_command(k * dt, veh.state, reference)
-        rows.append((k * dt, veh.state, out))
-        veh.step(DriveCommand(out.drive_velocity, out.steering_rate), dt)
-    return rows
 
 
 @pytest.mark.parametrize("q", [(0.1, 0.2, 0.3, 0.4), (1.0, -1.0, 2.5, -0.7)])
