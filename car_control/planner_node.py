@@ -57,6 +57,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 from typing import Any, Mapping, Sequence
 
 import rclpy
@@ -79,6 +80,7 @@ KINDS = reference_builder.KINDS
 DIRECTIONS = reference_builder.DIRECTIONS
 MAX_TRAJECTORY_SAMPLES = 1_000_000
 
+SPIN_PERIOD = 0.02  # s between executor wake-ups (see main)
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 TOPICS = {"trajectory": "reference_trajectory", "path": "reference_path", "goal": "goal_pose"}
@@ -314,8 +316,16 @@ def main(argv: list[str] | None = None) -> int:
     node, code = create_node("planner", PlannerNode, argv, lambda: __doc__)
     if node is None:
         return code
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        # The planner is idle once its latched references are out, but with use_sim_time every
+        # /clock message (1 kHz in a run) would wake it and take CPU from the control loop.
+        # Spinning at most every SPIN_PERIOD lets the (depth-1) clock queue absorb them, at the
+        # price of up to SPIN_PERIOD latency on parameter changes.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+            time.sleep(SPIN_PERIOD)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:

@@ -297,13 +297,17 @@ class SimulatorNode(Node):
         rate = self.core.steps / wall if wall > 0 else 0.0
         self.get_logger().info(f"finished at t={self.core.time_ns * 1e-9:.6f} s after {self.core.steps} steps "
                                f"in {wall:.3f} s wall ({rate:.1f} steps/s)")
-        if len(self.tick_walls) > 2:
-            periods = sorted(abs(b - a - self.tick_period) for a, b in zip(self.tick_walls, self.tick_walls[1:]))
+        # Realtime statistics over the steady state: the first second (DDS matching, first
+        # deliveries to new readers) is left out, and said so.
+        ticks = [w for w in self.tick_walls if w - self.tick_walls[0] >= 1.0] if self.tick_walls else []
+        if len(ticks) > 2:
+            periods = sorted(abs(b - a - self.tick_period) for a, b in zip(ticks, ticks[1:]))
             p99 = periods[min(len(periods) - 1, int(0.99 * len(periods)))]
-            span = self.tick_walls[-1] - self.tick_walls[0]
+            span = ticks[-1] - ticks[0]
             self.get_logger().info(
-                f"realtime: {len(self.tick_walls)} ticks, rate {(len(self.tick_walls) - 1) / span:.3f} Hz, "
-                f"period jitter p99 {p99 * 1e3:.3f} ms, max {periods[-1] * 1e3:.3f} ms, overruns {self.overruns}")
+                f"realtime: {len(ticks)} ticks, rate {(len(ticks) - 1) / span:.3f} Hz, "
+                f"period jitter p99 {p99 * 1e3:.3f} ms, max {periods[-1] * 1e3:.3f} ms, "
+                f"overruns {self.overruns} (statistics after the first second)")
 
 
 def main(argv: list[str] | None = None) -> int:

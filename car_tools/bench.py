@@ -30,6 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--echo-steps", type=int, default=5000, help="steps of the echo-controller loop")
     parser.add_argument("--realtime-seconds", type=float, default=10.0, help="wall seconds of the realtime run")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: env or 57)")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="alternations of ping-pong and loops; medians are reported (default %(default)s)")
     parser.add_argument("--skip", action="append", default=[], choices=("echo", "full", "realtime"),
                         help="skip a part")
 
@@ -148,23 +150,35 @@ def run(args: argparse.Namespace) -> int:
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # Ctrl-C: KeyboardInterrupt, clean stop
     try:
-        with ProcessGroup(env) as procs:
-            pp = ping_pong_rate(procs)
-        print(f"  rclpy ping-pong, 2 processes:          {pp:8.0f} round trips/s", flush=True)
-        if "echo" not in args.skip:
+        # The machine's speed drifts between seconds; so the ping-pong and the loops are measured
+        # in alternation, `--repeat` times, and each ratio is that of the medians.
+        rates: dict[str, list[float]] = {"ping-pong": [], "echo": [], "full": [], "car run": []}
+        for rep in range(args.repeat):
             with ProcessGroup(env) as procs:
-                echo = lockstep_rate(procs, steps=args.echo_steps)
-            print(f"  lockstep, simulator + echo controller: {echo:8.0f} steps/s   ratio {echo / pp:.2f} (goal >= 0.6)",
-                  flush=True)
+                rates["ping-pong"].append(ping_pong_rate(procs))
+            line = f"  [{rep + 1}/{args.repeat}] ping-pong {rates['ping-pong'][-1]:6.0f}/s"
+            if "echo" not in args.skip:
+                with ProcessGroup(env) as procs:
+                    rates["echo"].append(lockstep_rate(procs, steps=args.echo_steps))
+                line += f", echo loop {rates['echo'][-1]:6.0f} steps/s"
+            if "full" not in args.skip:
+                rates["full"].append(full_loop(args.scenario, args.duration, domain, record=False)["steps_per_s"])
+                line += f", full loop {rates['full'][-1]:6.0f} steps/s"
+            print(line, flush=True)
         if "full" not in args.skip:
-            full = full_loop(args.scenario, args.duration, domain, record=False)
+            rates["car run"].append(full_loop(args.scenario, args.duration, domain, record=True)["steps_per_s"])
+        med = {k: float(np.median(v)) for k, v in rates.items() if v}
+        pp = med["ping-pong"]
+        print(f"  rclpy ping-pong, 2 processes (median):  {pp:8.0f} round trips/s", flush=True)
+        if "echo" in med:
+            print(f"  lockstep, simulator + echo controller:  {med['echo']:8.0f} steps/s   ratio {med['echo'] / pp:.2f} "
+                  f"(goal >= 0.6)", flush=True)
+        if "full" in med:
             print(f"  lockstep full loop ({args.scenario}, 1 kHz; simulator, planner, controller): "
-                  f"{full['steps_per_s']:8.0f} steps/s, real-time factor {full['real_time_factor']:.2f}, "
-                  f"ratio {full['steps_per_s'] / pp:.2f} (goal >= 0.6)", flush=True)
-            full = full_loop(args.scenario, args.duration, domain, record=True)
-            print(f"  the same as a whole `car run` (recorder on):  {full['steps_per_s']:8.0f} steps/s, "
-                  f"real-time factor {full['real_time_factor']:.2f}, ratio {full['steps_per_s'] / pp:.2f}",
-                  flush=True)
+                  f"{med['full']:8.0f} steps/s, real-time factor {med['full'] * 0.001:.2f}, "
+                  f"ratio {med['full'] / pp:.2f} (goal >= 0.6)", flush=True)
+            print(f"  the same as a whole `car run` (recorder on): {med['car run']:8.0f} steps/s, "
+                  f"real-time factor {med['car run'] * 0.001:.2f}, ratio {med['car run'] / pp:.2f}", flush=True)
         if "realtime" not in args.skip:
             with ProcessGroup(env, log_dir=Path(tempfile.mkdtemp(prefix="car_bench_rt_"))) as procs:
                 rt = realtime_loop(args.realtime_seconds, procs)
