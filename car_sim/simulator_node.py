@@ -43,7 +43,7 @@ from car_sim.ros_messages import (NON_FINITE, REAR_WHEEL, STEERING, STREAM_QOS, 
                                   time_to_ns)
 from car_sim.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder, decode_joint_state
 from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore
-from car_sim.vehicle import (ActuatorOptions, DriveCommand, NoiseOptions, Vehicle, VehicleConfig,
+from car_sim.vehicle import (ActuatorOptions, DriveCommand, steering_for_yaw_rate, NoiseOptions, Vehicle, VehicleConfig,
                              REALISTIC_ACTUATORS, REALISTIC_NOISE)
 
 INF = math.inf
@@ -270,9 +270,8 @@ class SimulatorNode(Node):
         if not (math.isfinite(v1) and math.isfinite(yaw_rate)):
             self.core.drop("non_finite")
             return
-        if abs(v1) > 1e-6:
-            angle = math.atan(self.core.vehicle.config.wheelbase * yaw_rate / v1)
-        else:
+        angle = steering_for_yaw_rate(v1, yaw_rate, self.core.vehicle.config.wheelbase)
+        if angle is None:
             angle = self.core.vehicle.steering_setpoint  # cannot turn on the spot: hold the steering
         lim = self.core.vehicle.config.actuators.steering_angle_limit
         angle = max(-lim, min(lim, angle))

@@ -105,6 +105,15 @@ class DriveCommand:
 STOP = DriveCommand(0.0, 0.0)
 
 
+def steering_for_yaw_rate(drive_velocity: float, yaw_rate: float, wheelbase: float) -> float | None:
+    """The steering angle that gives ``yaw_rate`` (rad/s) at ``drive_velocity`` (m/s) under eq. (4),
+    theta' = tan(phi)/l v1: phi = atan(l theta' / v1). None when the car (almost) stands still,
+    where no steering angle turns it (a car cannot turn on the spot)."""
+    if abs(drive_velocity) <= 1e-6:
+        return None
+    return math.atan(wheelbase * yaw_rate / drive_velocity)
+
+
 @dataclass(frozen=True)
 class Measurement:
     """What the sensors report: noisy pose and steering, exact rates and wheel angle."""

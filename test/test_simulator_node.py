@@ -161,3 +161,24 @@ def test_help_lists_parameters():
     proc = subprocess.run([sys.executable, "-m", "car_sim.simulator_node", "--help"], capture_output=True,
                           text=True, timeout=30)
     assert proc.returncode == 0 and "wheelbase" in proc.stdout and "cmd_timeout" in proc.stdout
+
+
+def test_cmd_vel_yaw_rate_becomes_a_steering_set_point(processes, ros_client):
+    from geometry_msgs.msg import TwistStamped
+
+    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "control_period:=0.01", "-p", "wheelbase:=1.0"])
+    yaw_rates = []
+
+    def on_odom(msg):
+        yaw_rates.append(msg.twist.twist.angular.z)
+
+    ros_client.node.create_subscription(Odometry, "odom", on_odom, RELIABLE)
+    pub = ros_client.node.create_publisher(TwistStamped, "cmd_vel", 10)
+
+    def send():
+        m = TwistStamped()
+        m.twist.linear.x, m.twist.angular.z = 1.0, 0.5
+        pub.publish(m)
+
+    ros_client.node.create_timer(0.02, send)
+    assert ros_client.spin_until(lambda: len(yaw_rates) > 20 and abs(yaw_rates[-1] - 0.5) < 1e-9, 30.0), yaw_rates[-5:]

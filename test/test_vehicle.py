@@ -89,3 +89,12 @@ def test_an_overflowing_command_never_reaches_the_state():
         v.step(DriveCommand(1e308, 0.0), 10.0)  # 1e309 m: overflows to inf
     assert all(math.isfinite(x) for x in v.state) and v.guards["non_finite_state"] > 0
     assert all(math.isfinite(x) for x in (v.measure().x, v.measure().yaw_rate))
+
+
+def test_steering_for_yaw_rate_inverts_the_model():
+    from car_sim.models import rear_drive
+    from car_sim.vehicle import steering_for_yaw_rate
+
+    phi = steering_for_yaw_rate(2.0, 0.5, 1.2)
+    assert rear_drive(0, 0, 0, phi, 2.0, 0.0, 1.2)[2] == pytest.approx(0.5)
+    assert steering_for_yaw_rate(0.0, 0.5, 1.2) is None
