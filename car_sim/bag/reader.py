@@ -38,6 +38,15 @@ class TopicInfo:
     type_hash: str = ""
 
 
+def mcap_files_in(folder: Path) -> list[Path]:
+    """The ``.mcap`` files of a bag folder in split order (``NAME_0``, ``NAME_1``, ...)."""
+    def split_index(p: Path) -> tuple[int, str]:
+        tail = p.stem.rsplit("_", 1)[-1]
+        return (int(tail) if tail.isdigit() else 1 << 30, p.name)
+
+    return sorted(folder.glob("*.mcap"), key=split_index)
+
+
 def bag_files(path: str | Path) -> list[Path]:
     """The MCAP files of a bag, in split order; ValueError if there are none."""
     path = Path(path)
@@ -55,10 +64,7 @@ def bag_files(path: str | Path) -> list[Path]:
         except ValueError:
             files = []
     if not files:
-        def split_index(p: Path) -> tuple[int, str]:
-            tail = p.stem.rsplit("_", 1)[-1]
-            return (int(tail) if tail.isdigit() else 1 << 30, p.name)
-        files = sorted(path.glob("*.mcap"), key=split_index)
+        files = mcap_files_in(path)
     if not files:
         raise ValueError(f"bag folder {path} holds no .mcap file")
     return files

@@ -25,6 +25,7 @@ from mcap.writer import CompressionType, Writer
 
 from car_sim.bag import metadata as md
 from car_sim.bag import qos as qos_yaml
+from car_sim.bag.reader import mcap_files_in
 from car_sim.bag.writer import LIBRARY
 
 
@@ -183,12 +184,7 @@ def _serialized_metadata(name: str, channels: dict[int, Channel], schemas: dict[
 def rebuild_metadata(folder: str | Path) -> Path:
     """Write ``metadata.yaml`` of a bag folder from the summaries of its MCAP files."""
     folder = Path(folder)
-
-    def split_index(p: Path) -> tuple[int, str]:
-        tail = p.stem.rsplit("_", 1)[-1]
-        return (int(tail) if tail.isdigit() else 1 << 30, p.name)
-
-    files = sorted(folder.glob("*.mcap"), key=split_index)
+    files = mcap_files_in(folder)
     if not files:
         raise ValueError(f"bag folder {folder} holds no .mcap file")
     topics: dict[str, md.TopicRecord] = {}
