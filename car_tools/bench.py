@@ -5,8 +5,10 @@ Prints (all measured now, on this machine):
 2. the lockstep loop of the simulator against a trivial echo controller (steps/s) and its ratio
    to the ping-pong (issue goal: >= 0.6);
 3. the full lockstep loop (simulator, planner, controller) on a chapter scenario at 1 kHz
-   control: steps/s, real-time factor, and its ratio to the ping-pong; then the same scenario as a
-   whole ``car run`` with the recorder on (a third busy process on the same cores);
+   control: steps/s, real-time factor, and its ratio to the ping-pong, placed as ``car run``
+   places it (:mod:`car_tools.placement`: the loop on one CPU, ``SCHED_BATCH``) and, for
+   comparison, with default scheduling; then the same scenario as a whole ``car run`` with the
+   recorder on;
 4. realtime mode at 100 Hz: the achieved state rate, the 99th percentile of the period jitter,
    and of the odom-to-command latency (seen by a separate observer process... this one).
 """
@@ -44,12 +46,14 @@ def _sim_rate_from_log(log: Path) -> tuple[int, float]:
     return int(m.group(1)), float(m.group(2))
 
 
-def full_loop(scenario_name: str, duration: float, domain: int, record: bool) -> dict:
+def full_loop(scenario_name: str, duration: float, domain: int, record: bool, placement: str = "auto") -> dict:
     """The lockstep loop of a chapter scenario: simulator, planner and controller processes.
 
     With ``record`` it is a whole ``car run`` (recorder on, outputs written from the bag);
     the rate is the simulator's own count of steps over its loop's wall time either way.
+    ``placement`` is ``car run --placement``.
     """
+    from car_tools.placement import plan
     from car_tools.processes import ProcessGroup, ros_environment
     from car_tools.ros_run import controller_args, planner_args, run_ros, simulator_args
     from car_tools.scenario import load_scenario
@@ -57,10 +61,12 @@ def full_loop(scenario_name: str, duration: float, domain: int, record: bool) ->
     scenario = load_scenario(scenario_name, [f"duration={duration}", "control_period=0.001"])
     out = Path(tempfile.mkdtemp(prefix="car_bench_"))
     if record:
-        args = argparse.Namespace(mode="lockstep", domain_id=domain, no_figures=True, quiet=True, timeout=None)
+        args = argparse.Namespace(mode="lockstep", domain_id=domain, no_figures=True, quiet=True, timeout=None,
+                                  placement=placement)
         run_ros(scenario, out, args)
     else:
-        with ProcessGroup(ros_environment(domain), log_dir=out / "logs") as procs:
+        with ProcessGroup(ros_environment(domain), log_dir=out / "logs",
+                          placement=plan(placement, "lockstep")) as procs:
             procs.start_node("planner", planner_args(scenario))
             procs.start_node("controller", controller_args(scenario, "lockstep"))
             sim = procs.start_node("simulator", simulator_args(scenario, 1, "lockstep"))
@@ -152,7 +158,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         # The machine's speed drifts between seconds; so the ping-pong and the loops are measured
         # in alternation, `--repeat` times, and each ratio is that of the medians.
-        rates: dict[str, list[float]] = {"ping-pong": [], "echo": [], "full": [], "car run": []}
+        from car_tools.placement import describe, plan
+
+        print(f"  car run's lockstep placement: {describe(plan('auto', 'lockstep'))}", flush=True)
+        rates: dict[str, list[float]] = {"ping-pong": [], "echo": [], "full": [], "full unplaced": [],
+                                         "car run": []}
         for rep in range(args.repeat):
             with ProcessGroup(env) as procs:
                 rates["ping-pong"].append(ping_pong_rate(procs))
@@ -164,6 +174,9 @@ def run(args: argparse.Namespace) -> int:
             if "full" not in args.skip:
                 rates["full"].append(full_loop(args.scenario, args.duration, domain, record=False)["steps_per_s"])
                 line += f", full loop {rates['full'][-1]:6.0f} steps/s"
+                rates["full unplaced"].append(full_loop(args.scenario, args.duration, domain, record=False,
+                                                        placement="none")["steps_per_s"])
+                line += f" (default scheduling {rates['full unplaced'][-1]:6.0f})"
             print(line, flush=True)
         if "full" not in args.skip:
             rates["car run"].append(full_loop(args.scenario, args.duration, domain, record=True)["steps_per_s"])
@@ -177,6 +190,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  lockstep full loop ({args.scenario}, 1 kHz; simulator, planner, controller): "
                   f"{med['full']:8.0f} steps/s, real-time factor {med['full'] * 0.001:.2f}, "
                   f"ratio {med['full'] / pp:.2f} (goal >= 0.6)", flush=True)
+            print(f"  the same with default scheduling (--placement none): {med['full unplaced']:8.0f} steps/s, "
+                  f"ratio {med['full unplaced'] / pp:.2f}", flush=True)
             print(f"  the same as a whole `car run` (recorder on): {med['car run']:8.0f} steps/s, "
                   f"real-time factor {med['car run'] * 0.001:.2f}, ratio {med['car run'] / pp:.2f}", flush=True)
         if "realtime" not in args.skip:

@@ -14,6 +14,9 @@ import time
 from pathlib import Path
 from typing import IO, Mapping, Sequence
 
+from car_tools.placement import Placement
+from car_tools.placement import apply as apply_placement
+
 #: executable name -> module run with ``python -m``
 NODE_MODULES = {
     "simulator": "car_sim.simulator_node",
@@ -49,11 +52,19 @@ def node_command(node: str, ros_args: Sequence[str] = ()) -> list[str]:
 
 
 class ProcessGroup:
-    """A set of child processes stopped together, in reverse start order."""
+    """A set of child processes stopped together, in reverse start order.
 
-    def __init__(self, env: Mapping[str, str] | None = None, log_dir: Path | None = None):
+    ``placement`` maps a process name to the CPUs and scheduling policy it runs with
+    (:mod:`car_tools.placement`); it is applied as the process starts, before it has threads,
+    and what could not be applied is kept in ``placement_warnings``.
+    """
+
+    def __init__(self, env: Mapping[str, str] | None = None, log_dir: Path | None = None,
+                 placement: Mapping[str, Placement] | None = None):
         self.env = dict(env) if env is not None else ros_environment()
         self.log_dir = log_dir
+        self.placement = dict(placement or {})
+        self.placement_warnings: list[str] = []
         self.procs: list[tuple[str, subprocess.Popen, IO | None]] = []
 
     def start(self, name: str, cmd: Sequence[str]) -> subprocess.Popen:
@@ -65,6 +76,11 @@ class ProcessGroup:
                                 stderr=subprocess.STDOUT if log else subprocess.DEVNULL,
                                 stdin=subprocess.DEVNULL, start_new_session=True)
         self.procs.append((name, proc, log))
+        where = self.placement.get(name)
+        if where is not None:
+            problem = apply_placement(proc.pid, where)
+            if problem:
+                self.placement_warnings.append(f"{name}: placement not applied ({problem})")
         return proc
 
     def start_node(self, node: str, ros_args: Sequence[str] = (), name: str | None = None) -> subprocess.Popen:

@@ -18,6 +18,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from car_tools.placement import describe as describe_placement
+from car_tools.placement import plan as plan_placement
 from car_tools.processes import ProcessGroup, ros_environment
 from car_tools.scenario import Scenario
 
@@ -106,14 +108,19 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         shutil.rmtree(bag_dir)
     env = ros_environment(domain)
     log_dir = out_dir / "logs"
+    placement = plan_placement(getattr(args, "placement", None) or "auto", mode)
+    if not quiet:
+        print(f"[car run] {mode}; {describe_placement(placement)}", file=sys.stderr, flush=True)
     started = time.monotonic()
     context = None
-    with ProcessGroup(env, log_dir=log_dir) as procs:
+    with ProcessGroup(env, log_dir=log_dir, placement=placement) as procs:
         procs.start_node("recorder", _p("use_sim_time", True) + _p("output", str(bag_dir))
                          + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
         procs.start_node("planner", planner_args(scenario))
         procs.start_node("controller", controller_args(scenario, mode))
         sim = procs.start_node("simulator", simulator_args(scenario, 2, mode))
+        for warning in procs.placement_warnings:
+            print(f"[car run] warning: {warning}", file=sys.stderr, flush=True)
         # A light observer for progress output: the simulator's 1 Hz /diagnostics (not /clock,
         # whose 1 kHz wake-ups would take CPU from the loop).
         os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
@@ -160,7 +167,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
     gaps: dict[str, int] = {}
     arrays = trajectory_from_bag(bag_dir, gaps=gaps)
     expected = scenario.steps + 1
-    extra = {"mode": mode, "transport": "ros", "wall_time_s": round(wall, 3), "states": int(len(arrays["t"])),
+    extra = {"mode": mode, "transport": "ros", "placement": describe_placement(placement),
+             "wall_time_s": round(wall, 3), "states": int(len(arrays["t"])),
              "expected_states": expected, "real_time_factor": round(scenario.duration / wall, 3) if wall else None,
              "states_without_joint_states": gaps["without_joint_states"],
              "states_without_command": gaps["without_command"]}

@@ -28,6 +28,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="ROS_DOMAIN_ID for the run's processes (default: the environment's)")
     ros.add_argument("--timeout", type=float, default=None,
                      help="give up after this many wall seconds (default max(120, 60 x duration))")
+    ros.add_argument("--placement", choices=("auto", "none"), default="auto",
+                     help="auto (default): in lockstep, the loop's processes (simulator, controller, planner) "
+                          "share one CPU with SCHED_BATCH and the recorder gets the others; the loop is "
+                          "sequential, so this saves a cross-core wake-up per message. none: default "
+                          "scheduling. Realtime runs are never placed. Results are identical either way")
     ros.add_argument("--quiet", action="store_true", help="no progress lines")
 
 

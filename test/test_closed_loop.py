@@ -18,6 +18,7 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from car_tools.headless import run_headless
+from car_tools.placement import supported
 from car_tools.ros_run import controller_args, planner_args, run_ros, simulator_args
 from car_tools.scenario import load_scenario
 
@@ -37,14 +38,24 @@ def read_csv(path: Path) -> np.ndarray:
     return data
 
 
-@pytest.mark.parametrize("name", CHAPTER)
-def test_ros_lockstep_run_equals_headless_run(name, tmp_path, ros_domain_id):
+# Every scenario runs placed as `car run` places it (the loop on one CPU, SCHED_BATCH); fig05 also
+# with default scheduling: placement must not change a number.
+CASES = [(name, "auto") for name in CHAPTER] + [("fig05_approxlin_sinusoid", "none")]
+
+
+@pytest.mark.parametrize("name,placement", CASES)
+def test_ros_lockstep_run_equals_headless_run(name, placement, tmp_path, ros_domain_id):
     overrides = [] if name in FULL else ["duration=4.0"]
     scenario = load_scenario(name, overrides)
     run_headless(scenario, tmp_path / "headless", figures=False)
-    args = argparse.Namespace(mode="lockstep", domain_id=ros_domain_id, no_figures=True, quiet=True, timeout=600)
+    args = argparse.Namespace(mode="lockstep", domain_id=ros_domain_id, no_figures=True, quiet=True, timeout=600,
+                              placement=placement)
     metrics = run_ros(scenario, tmp_path / "ros", args)
     assert metrics["run"]["states_without_joint_states"] == metrics["run"]["states_without_command"] == 0
+    if placement == "none" or not supported():
+        assert metrics["run"]["placement"] == "default scheduling"
+    else:
+        assert "SCHED_BATCH" in metrics["run"]["placement"]
     a, b = read_csv(tmp_path / "ros" / "trajectory.csv"), read_csv(tmp_path / "headless" / "trajectory.csv")
     assert len(a) == len(b) == scenario.steps + 1
     for column in a.dtype.names:
