@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import struct
 import sys
 import tempfile
 import time
@@ -83,7 +84,7 @@ def realtime_loop(seconds: float, processes) -> dict:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from car_sim.ros_messages import time_to_ns
+    from car_sim.fast_wait import SubscriptionPoller
     from car_tools.ros_run import controller_args, planner_args
     from car_tools.scenario import load_scenario
 
@@ -99,30 +100,37 @@ def realtime_loop(seconds: float, processes) -> dict:
     odom_times: list[float] = []
     latencies: list[float] = []
 
-    def on_odom(msg):
+    # The observer must not add latency of its own: raw subscriptions (only the header stamp,
+    # the first field of both messages, is read) and a poller on just these two topics.
+    def stamp_of(data: bytes) -> int:
+        sec, nanosec = struct.unpack_from("<iI", data, 4)
+        return sec * 1_000_000_000 + nanosec
+
+    def on_odom(data: bytes) -> None:
         now = time.perf_counter()
         odom_times.append(now)
-        odom_arrival[time_to_ns(msg.header.stamp)] = now
+        odom_arrival[stamp_of(data)] = now
 
-    def on_cmd(msg):
+    def on_cmd(data: bytes) -> None:
         now = time.perf_counter()
-        t = odom_arrival.pop(time_to_ns(msg.header.stamp), None)
+        t = odom_arrival.pop(stamp_of(data), None)
         if t is not None:
             latencies.append(now - t)
 
-    node.create_subscription(Odometry, "odom", on_odom, qos)
-    node.create_subscription(JointState, "drive_cmd", on_cmd, qos)
+    subs = [node.create_subscription(Odometry, "odom", on_odom, qos, raw=True),
+            node.create_subscription(JointState, "drive_cmd", on_cmd, qos, raw=True)]
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
+    poller = SubscriptionPoller(node, subs, executor, service_period=0.5)
     # warm-up: wait for the loop to run, then measure for `seconds`
     deadline = time.monotonic() + 30
     while len(latencies) < 50 and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
+        poller.poll(0.05)
     odom_times.clear()
     latencies.clear()
     end = time.monotonic() + seconds
     while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.01)
+        poller.poll(0.02)
     executor.remove_node(node)
     node.destroy_node()
     if len(odom_times) < 10:
