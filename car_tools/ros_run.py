@@ -7,6 +7,10 @@ The run ends when the simulator exits at the scenario's duration; then the contr
 are stopped and the recorder is stopped last (SIGINT), which closes the bag. The outputs of
 design.md, "Runs", are then written from the bag, so a ROS run's files describe what went over
 the wire. Ctrl-C stops every process (no orphans).
+
+In lockstep the processes are placed (``--placement auto``, :mod:`car_tools.placement`): the
+loop's three on one CPU with ``SCHED_BATCH``, the recorder on the others. The numbers of a run
+do not depend on it; its speed does.
 """
 from __future__ import annotations
 
