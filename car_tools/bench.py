@@ -64,7 +64,7 @@ def full_loop(scenario_name: str, duration: float, domain: int, record: bool, pl
     if record:
         args = argparse.Namespace(mode="lockstep", domain_id=domain, no_figures=True, quiet=True, timeout=None,
                                   placement=placement)
-        run_ros(scenario, out, args)
+        problems = run_ros(scenario, out, args)["run"]["placement_problems"]
     else:
         with ProcessGroup(ros_environment(domain), log_dir=out / "logs",
                           placement=plan(placement, "lockstep")) as procs:
@@ -72,6 +72,9 @@ def full_loop(scenario_name: str, duration: float, domain: int, record: bool, pl
             procs.start_node("controller", controller_args(scenario, "lockstep"))
             sim = procs.start_node("simulator", simulator_args(scenario, 1, "lockstep"))
             sim.wait(60 + 60 * duration)
+        problems = procs.placement_problems()
+    if problems:  # never report unplaced numbers as placed
+        raise RuntimeError("placement not applied to " + "; ".join(problems))
     steps, wall = _sim_rate_from_log(out / "logs" / "simulator.log")
     return {"steps": steps, "wall_s": wall, "steps_per_s": steps / wall, "real_time_factor": steps * 0.001 / wall,
             "out": str(out)}
@@ -103,7 +106,7 @@ def realtime_loop(seconds: float, processes) -> dict:
     # The observer must not add latency of its own: raw subscriptions (only the header stamp,
     # the first field of both messages, is read) and a poller on just these two topics.
     def stamp_of(data: bytes) -> int:
-        sec, nanosec = struct.unpack_from("<iI", data, 4)
+        sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
         return sec * 1_000_000_000 + nanosec
 
     def on_odom(data: bytes) -> None:
@@ -180,11 +183,12 @@ def run(args: argparse.Namespace) -> int:
                     rates["echo"].append(lockstep_rate(procs, steps=args.echo_steps))
                 line += f", echo loop {rates['echo'][-1]:6.0f} steps/s"
             if "full" not in args.skip:
-                rates["full"].append(full_loop(args.scenario, args.duration, domain, record=False)["steps_per_s"])
-                line += f", full loop {rates['full'][-1]:6.0f} steps/s"
-                rates["full unplaced"].append(full_loop(args.scenario, args.duration, domain, record=False,
-                                                        placement="none")["steps_per_s"])
-                line += f" (default scheduling {rates['full unplaced'][-1]:6.0f})"
+                # placed and unplaced in alternating order, so neither always runs first
+                for key, placement in (("full", "auto"), ("full unplaced", "none"))[::1 if rep % 2 == 0 else -1]:
+                    rates[key].append(full_loop(args.scenario, args.duration, domain, record=False,
+                                                placement=placement)["steps_per_s"])
+                line += (f", full loop {rates['full'][-1]:6.0f} steps/s"
+                         f" (default scheduling {rates['full unplaced'][-1]:6.0f})")
             print(line, flush=True)
         if "full" not in args.skip:
             rates["car run"].append(full_loop(args.scenario, args.duration, domain, record=True)["steps_per_s"])

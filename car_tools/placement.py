@@ -2,25 +2,30 @@
 
 A lockstep step is strictly sequential: the simulator publishes the state, the controller answers,
 the simulator integrates. Only one process of the loop has work at any moment. With default
-scheduling on a small machine, every hand-over wakes a thread on the other core, and a woken
-reader preempts the publisher before its second message is out (the controller needs both
-``odom`` and ``joint_states``, so it wakes twice per step). On the 2-core VM this project is built
-on, `car bench` measured these wake-ups at about 80 µs per message.
+scheduling, every hand-over wakes a thread on another core: about 80 µs per message on the
+2-core VM this project is built on. On one core with the default policy, a woken reader
+preempts the publisher before its second message is out (the controller needs both ``odom`` and
+``joint_states``, so it wakes twice per step).
 
 ``lockstep`` placement therefore puts the loop's processes (simulator, controller, planner) on one
-core with ``SCHED_BATCH``, which keeps the normal fair scheduler but disables wake-up preemption:
-each process runs until it blocks, then the next one runs on the same core. The recorder only
-listens, so it gets the other cores (if there are any), also ``SCHED_BATCH``. Neither setting
-needs privileges, and neither changes a number of the run (lockstep is deterministic).
+core with ``SCHED_BATCH``: the normal fair scheduler, except that a batch task woken up does not
+preempt the one running. The simulator gets both state messages out before the controller runs,
+and each hand-over stays on one core. The recorder only listens, so it gets the other cores (if
+there are any), also ``SCHED_BATCH``. Neither setting needs privileges, and neither changes a
+number of the run (lockstep is deterministic; the tests compare placed and unplaced runs).
 
 Realtime runs keep default scheduling: ``SCHED_BATCH`` delays wake-ups, and wake-up latency is
 what a realtime loop needs most.
 
-The same placement for a ROS launch file: ``prefix='taskset -c 1 chrt -b 0'`` on the loop's nodes.
+The same placement in a ROS launch file, on an N-CPU machine: ``prefix='taskset -c <N-1> chrt -b 0'``
+on the simulator, controller and planner, and ``prefix='taskset -c 0-<N-2> chrt -b 0'`` on the
+recorder.
 """
 from __future__ import annotations
 
+import json
 import os
+import sys
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
@@ -39,7 +44,8 @@ class Placement:
     cpus: frozenset[int] | None
     batch: bool
 
-    def describe(self) -> str:
+    def where(self) -> str:
+        """E.g. ``CPU 1, SCHED_BATCH``."""
         cpus = "any CPU" if self.cpus is None else "CPU " + ",".join(str(c) for c in sorted(self.cpus))
         return f"{cpus}, {'SCHED_BATCH' if self.batch else 'default policy'}"
 
@@ -78,29 +84,40 @@ def plan(choice: str, mode: str, available_cpus: Sequence[int] | None = None) ->
     return lockstep_placement(available_cpus)
 
 
-def apply(pid: int, placement: Placement) -> str | None:
-    """Apply ``placement`` to every thread of process ``pid``; threads it starts later inherit it.
+#: What the launcher writes on stderr (the process's log) when it could not place the process.
+NOT_APPLIED = "placement not applied:"
 
-    Returns None, or a one-line reason it could not be applied (the run goes on unplaced: a
-    placement is a speed-up, never a requirement).
+# Sets the CPUs and the policy on itself, then becomes the real command: both survive exec and are
+# inherited by every thread the program starts, so there is no moment the program runs unplaced.
+_LAUNCHER = """
+import json, os, sys
+spec, cmd = json.loads(sys.argv[1]), sys.argv[2:]
+try:
+    if spec["cpus"]:
+        os.sched_setaffinity(0, spec["cpus"])
+    if spec["batch"]:
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+except OSError as exc:
+    print(f"%s {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+os.execvp(cmd[0], cmd)
+""" % NOT_APPLIED
+
+
+def placed_command(cmd: Sequence[str], placement: Placement | None) -> list[str]:
+    """``cmd`` behind a small launcher that places it from its first instruction.
+
+    If the placement cannot be set, the launcher writes :data:`NOT_APPLIED` and the reason on
+    stderr and runs ``cmd`` anyway: a placement is a speed-up, never a requirement.
     """
-    if not supported():
-        return "CPU placement is not supported on this system"
-    try:
-        threads = [int(t) for t in os.listdir(f"/proc/{pid}/task")]
-    except OSError:
-        threads = [pid]
-    try:
-        for tid in threads:
-            if placement.cpus is not None:
-                os.sched_setaffinity(tid, placement.cpus)
-            if placement.batch:
-                os.sched_setscheduler(tid, os.SCHED_BATCH, os.sched_param(0))
-    except ProcessLookupError:
-        return f"process {pid} is gone"
-    except OSError as exc:
-        return f"{type(exc).__name__}: {exc}"
-    return None
+    if placement is None or not supported():
+        return list(cmd)
+    spec = {"cpus": sorted(placement.cpus) if placement.cpus is not None else [], "batch": placement.batch}
+    return [sys.executable, "-I", "-S", "-c", _LAUNCHER, json.dumps(spec), *cmd]
+
+
+def problems_in_log(text: str) -> list[str]:
+    """The launcher's reasons, from a process log, for a placement it could not apply."""
+    return [line.split(NOT_APPLIED, 1)[1].strip() for line in text.splitlines() if NOT_APPLIED in line]
 
 
 def describe(placement: Mapping[str, Placement]) -> str:
@@ -109,5 +126,5 @@ def describe(placement: Mapping[str, Placement]) -> str:
         return "default scheduling"
     groups: dict[str, list[str]] = {}
     for role, p in placement.items():
-        groups.setdefault(p.describe(), []).append(role)
+        groups.setdefault(p.where(), []).append(role)
     return "; ".join(f"{', '.join(roles)} on {where}" for where, roles in groups.items())

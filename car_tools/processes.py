@@ -14,8 +14,7 @@ import time
 from pathlib import Path
 from typing import IO, Mapping, Sequence
 
-from car_tools.placement import Placement
-from car_tools.placement import apply as apply_placement
+from car_tools.placement import Placement, placed_command, problems_in_log
 
 #: executable name -> module run with ``python -m``
 NODE_MODULES = {
@@ -55,8 +54,8 @@ class ProcessGroup:
     """A set of child processes stopped together, in reverse start order.
 
     ``placement`` maps a process name to the CPUs and scheduling policy it runs with
-    (:mod:`car_tools.placement`); it is applied as the process starts, before it has threads,
-    and what could not be applied is kept in ``placement_warnings``.
+    (:mod:`car_tools.placement`), set before the program starts; :meth:`placement_problems`
+    says what could not be applied.
     """
 
     def __init__(self, env: Mapping[str, str] | None = None, log_dir: Path | None = None,
@@ -64,7 +63,6 @@ class ProcessGroup:
         self.env = dict(env) if env is not None else ros_environment()
         self.log_dir = log_dir
         self.placement = dict(placement or {})
-        self.placement_warnings: list[str] = []
         self.procs: list[tuple[str, subprocess.Popen, IO | None]] = []
 
     def start(self, name: str, cmd: Sequence[str]) -> subprocess.Popen:
@@ -72,16 +70,28 @@ class ProcessGroup:
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             log = open(self.log_dir / f"{name}.log", "wb")
-        proc = subprocess.Popen(list(cmd), env=self.env, stdout=log or subprocess.DEVNULL,
+        proc = subprocess.Popen(placed_command(cmd, self.placement.get(name)), env=self.env, stdout=log or subprocess.DEVNULL,
                                 stderr=subprocess.STDOUT if log else subprocess.DEVNULL,
                                 stdin=subprocess.DEVNULL, start_new_session=True)
         self.procs.append((name, proc, log))
-        where = self.placement.get(name)
-        if where is not None:
-            problem = apply_placement(proc.pid, where)
-            if problem:
-                self.placement_warnings.append(f"{name}: placement not applied ({problem})")
         return proc
+
+    def placement_problems(self) -> list[str]:
+        """``"name: reason"`` for each placed process whose placement could not be applied, read
+        from its log (the launcher reports there before the program starts; without a
+        ``log_dir`` nothing can be read)."""
+        problems = []
+        for name, _, log in self.procs:
+            if name not in self.placement or self.log_dir is None:
+                continue
+            if log is not None and not log.closed:
+                log.flush()
+            try:
+                text = (self.log_dir / f"{name}.log").read_text(errors="replace")
+            except OSError:
+                continue
+            problems += [f"{name}: {reason}" for reason in problems_in_log(text)]
+        return problems
 
     def start_node(self, node: str, ros_args: Sequence[str] = (), name: str | None = None) -> subprocess.Popen:
         return self.start(name or node, node_command(node, ros_args))

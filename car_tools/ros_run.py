@@ -123,8 +123,6 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         procs.start_node("planner", planner_args(scenario))
         procs.start_node("controller", controller_args(scenario, mode))
         sim = procs.start_node("simulator", simulator_args(scenario, 2, mode))
-        for warning in procs.placement_warnings:
-            print(f"[car run] warning: {warning}", file=sys.stderr, flush=True)
         # A light observer for progress output: the simulator's 1 Hz /diagnostics (not /clock,
         # whose 1 kHz wake-ups would take CPU from the loop).
         os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
@@ -168,10 +166,14 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
             code = procs.stop(name, timeout=10.0)
             if name == "recorder" and code not in (0, None, -2):
                 raise RuntimeError(f"recorder exited with code {code}; see {log_dir / 'recorder.log'}")
+    placement_problems = procs.placement_problems()
+    for problem in placement_problems:
+        print(f"[car run] warning: placement not applied to {problem}", file=sys.stderr, flush=True)
     gaps: dict[str, int] = {}
     arrays = trajectory_from_bag(bag_dir, gaps=gaps)
     expected = scenario.steps + 1
     extra = {"mode": mode, "transport": "ros", "placement": describe_placement(placement),
+             "placement_problems": placement_problems,
              "wall_time_s": round(wall, 3), "states": int(len(arrays["t"])),
              "expected_states": expected, "real_time_factor": round(scenario.duration / wall, 3) if wall else None,
              "states_without_joint_states": gaps["without_joint_states"],

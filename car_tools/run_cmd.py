@@ -12,6 +12,8 @@ import importlib
 import time
 from pathlib import Path
 
+from car_tools.placement import PLACEMENTS
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario name (config/scenarios/<name>.yaml) or path to a YAML file")
@@ -28,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="ROS_DOMAIN_ID for the run's processes (default: the environment's)")
     ros.add_argument("--timeout", type=float, default=None,
                      help="give up after this many wall seconds (default max(120, 60 x duration))")
-    ros.add_argument("--placement", choices=("auto", "none"), default="auto",
+    ros.add_argument("--placement", choices=PLACEMENTS, default="auto",
                      help="auto (default): in lockstep, the loop's processes (simulator, controller, planner) "
                           "share one CPU with SCHED_BATCH and the recorder gets the others; the loop is "
                           "sequential, so this saves a cross-core wake-up per message. none: default "

@@ -39,7 +39,8 @@ def read_csv(path: Path) -> np.ndarray:
 
 
 # Every scenario runs placed as `car run` places it (the loop on one CPU, SCHED_BATCH); fig05 also
-# with default scheduling: placement must not change a number.
+# with default scheduling: placement must not change a number, so fig05 must equal its headless
+# run exactly both ways.
 CASES = [(name, "auto") for name in CHAPTER] + [("fig05_approxlin_sinusoid", "none")]
 
 
@@ -52,6 +53,7 @@ def test_ros_lockstep_run_equals_headless_run(name, placement, tmp_path, ros_dom
                               placement=placement)
     metrics = run_ros(scenario, tmp_path / "ros", args)
     assert metrics["run"]["states_without_joint_states"] == metrics["run"]["states_without_command"] == 0
+    assert metrics["run"]["placement_problems"] == []
     if placement == "none" or not supported():
         assert metrics["run"]["placement"] == "default scheduling"
     else:
@@ -60,6 +62,8 @@ def test_ros_lockstep_run_equals_headless_run(name, placement, tmp_path, ros_dom
     assert len(a) == len(b) == scenario.steps + 1
     for column in a.dtype.names:
         assert np.max(np.abs(a[column] - b[column])) <= 1e-6, column
+        if name == "fig05_approxlin_sinusoid":
+            assert np.array_equal(a[column], b[column]), column
     assert (tmp_path / "ros" / "bag" / "metadata.yaml").is_file()
 
 

@@ -1,6 +1,5 @@
 """CPU placement of a run's processes (car_tools/placement.py, and ProcessGroup applying it)."""
 import os
-import subprocess
 import sys
 
 import pytest
@@ -55,59 +54,60 @@ def test_describe_groups_roles_by_where_they_run():
     assert placement.describe({}) == "default scheduling"
 
 
-# A child that starts a thread only after the parent has placed it, and reports where that
-# thread runs: placement must reach threads created later (Fast DDS starts its own).
+# A child that reports where its main thread runs, where a thread started at once runs, and
+# where a thread started half a second later runs: the placement must hold from the program's
+# first instruction, for every thread (Fast DDS starts its own).
 CHILD = r"""
-import os, sys, threading, time
-time.sleep(0.5)
-out = {}
-def report():
+import os, threading, time
+def report(out):
     tid = threading.get_native_id()
-    out["cpus"] = sorted(os.sched_getaffinity(tid))
-    out["policy"] = os.sched_getscheduler(tid)
-t = threading.Thread(target=report)
-t.start(); t.join()
-print(out["cpus"], out["policy"], os.sched_getscheduler(0) , flush=True)
+    cpus = ",".join(str(c) for c in sorted(os.sched_getaffinity(tid)))
+    out.append(f"{cpus}|{os.sched_getscheduler(tid)}")
+out = []
+report(out)
+t = threading.Thread(target=report, args=(out,)); t.start(); t.join()
+time.sleep(0.5)
+t = threading.Thread(target=report, args=(out,)); t.start(); t.join()
+print(" ".join(out), flush=True)
 """
 
 
 @needs_linux
-def test_process_group_places_a_process_and_the_threads_it_starts_later(tmp_path):
+def test_process_group_places_a_process_and_every_thread_it_starts(tmp_path):
     cpu = max(os.sched_getaffinity(0))
-    where = Placement(frozenset({cpu}), True)
-    with ProcessGroup(dict(os.environ), log_dir=tmp_path, placement={"child": where}) as group:
+    with ProcessGroup(dict(os.environ), log_dir=tmp_path, placement={"child": Placement(frozenset({cpu}), True)}) as group:
         proc = group.start("child", [sys.executable, "-c", CHILD])
-        assert group.placement_warnings == []
-        assert os.sched_getaffinity(proc.pid) == {cpu}
-        assert os.sched_getscheduler(proc.pid) == os.SCHED_BATCH
-        proc.wait(20)
-    cpus, thread_policy, main_policy = (tmp_path / "child.log").read_text().strip().rsplit(" ", 2)
-    assert cpus == str([cpu])
-    assert int(thread_policy) == int(main_policy) == os.SCHED_BATCH
+        assert proc.wait(20) == 0
+        assert group.placement_problems() == []
+    reports = (tmp_path / "child.log").read_text().split()
+    assert reports == [f"{cpu}|{os.SCHED_BATCH}"] * 3
 
 
 @needs_linux
 def test_a_process_not_named_in_the_placement_is_left_alone(tmp_path):
     where = Placement(frozenset({max(os.sched_getaffinity(0))}), True)
     with ProcessGroup(dict(os.environ), log_dir=tmp_path, placement={"other": where}) as group:
-        proc = group.start("child", [sys.executable, "-c", "import time; time.sleep(5)"])
-        assert os.sched_getaffinity(proc.pid) == os.sched_getaffinity(0)
-        assert os.sched_getscheduler(proc.pid) == os.sched_getscheduler(0)
+        proc = group.start("child", [sys.executable, "-c", CHILD])
+        assert proc.wait(20) == 0
+    here = ",".join(str(c) for c in sorted(os.sched_getaffinity(0))) + f"|{os.sched_getscheduler(0)}"
+    assert (tmp_path / "child.log").read_text().split() == [here] * 3
 
 
 @needs_linux
-def test_a_placement_that_cannot_be_applied_is_reported_not_raised():
-    proc = subprocess.Popen([sys.executable, "-c", "pass"])
-    proc.wait(20)
-    assert placement.apply(proc.pid, Placement(frozenset({0}), True)) is not None  # reaped: gone
+def test_a_placement_that_cannot_be_applied_is_reported_and_the_program_still_runs(tmp_path):
+    impossible = Placement(frozenset({4095}), True)  # no such CPU
+    with ProcessGroup(dict(os.environ), log_dir=tmp_path, placement={"child": impossible}) as group:
+        proc = group.start("child", [sys.executable, "-c", "print('ran', flush=True)"])
+        assert proc.wait(20) == 0
+        problems = group.placement_problems()
+    assert len(problems) == 1 and problems[0].startswith("child: OSError")
+    assert "ran" in (tmp_path / "child.log").read_text()
 
 
-@needs_linux
-def test_an_impossible_cpu_is_reported_not_raised():
-    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(5)"])
-    try:
-        problem = placement.apply(proc.pid, Placement(frozenset({4095}), False))
-        assert problem is not None and "Error" in problem
-    finally:
-        proc.kill()
-        proc.wait()
+def test_unplaced_commands_are_unchanged():
+    assert placement.placed_command(["simulator", "--help"], None) == ["simulator", "--help"]
+
+
+def test_problems_are_read_from_the_launchers_lines_only():
+    log = f"[INFO] starting\n{placement.NOT_APPLIED} PermissionError: no\nplacement is fine\n"
+    assert placement.problems_in_log(log) == ["PermissionError: no"]
