@@ -115,19 +115,24 @@ def topics(path: str | Path) -> dict[str, TopicInfo]:
             summary = reader.get_summary()
             if summary is None:
                 raise ValueError(f"{file} has no summary (recorder killed?): run 'car bag recover'")
-            counts = summary.statistics.channel_message_counts if summary.statistics else {}
-            for channel_id, channel in summary.channels.items():
-                schema = summary.schemas.get(channel.schema_id)
-                info = found.get(channel.topic)
-                if info is None:
-                    info = found[channel.topic] = TopicInfo(
-                        name=channel.topic, type=schema.name if schema else "",
-                        encoding=channel.message_encoding,
-                        offered_qos_profiles=qos_yaml.load_profiles(
-                            channel.metadata.get("offered_qos_profiles", "")),
-                        type_hash=channel.metadata.get("topic_type_hash", ""))
-                info.message_count += int(counts.get(channel_id, 0))
+            add_summary_topics(summary, found)
     return found
+
+
+def add_summary_topics(summary: Any, found: dict[str, TopicInfo]) -> None:
+    """Add the channels of one MCAP file's summary to ``found``, by topic, summing message counts
+    (a topic split over several files appears once)."""
+    counts = summary.statistics.channel_message_counts if summary.statistics else {}
+    for channel_id, channel in summary.channels.items():
+        schema = summary.schemas.get(channel.schema_id)
+        info = found.get(channel.topic)
+        if info is None:
+            info = found[channel.topic] = TopicInfo(
+                name=channel.topic, type=schema.name if schema else "",
+                encoding=channel.message_encoding,
+                offered_qos_profiles=qos_yaml.load_profiles(channel.metadata.get("offered_qos_profiles", "")),
+                type_hash=channel.metadata.get("topic_type_hash", ""))
+        info.message_count += int(counts.get(channel_id, 0))
 
 
 def deserialize(message: BagMessage):

@@ -25,7 +25,7 @@ from mcap.writer import CompressionType, Writer
 
 from car_sim.bag import metadata as md
 from car_sim.bag import qos as qos_yaml
-from car_sim.bag.reader import mcap_files_in
+from car_sim.bag.reader import TopicInfo, add_summary_topics, mcap_files_in
 from car_sim.bag.writer import LIBRARY
 
 
@@ -187,7 +187,7 @@ def rebuild_metadata(folder: str | Path) -> Path:
     files = mcap_files_in(folder)
     if not files:
         raise ValueError(f"bag folder {folder} holds no .mcap file")
-    topics: dict[str, md.TopicRecord] = {}
+    topics: dict[str, TopicInfo] = {}
     file_records: list[md.FileRecord] = []
     compression = ""
     for file in files:
@@ -196,25 +196,17 @@ def rebuild_metadata(folder: str | Path) -> Path:
         if summary is None:
             raise ValueError(f"{file} is incomplete: recover it first")
         stats = summary.statistics
-        counts = stats.channel_message_counts if stats else {}
         for chunk_index in summary.chunk_indexes:
             compression = compression or chunk_index.compression
-        for cid, channel in summary.channels.items():
-            schema = summary.schemas.get(channel.schema_id)
-            rec = topics.get(channel.topic)
-            if rec is None:
-                rec = topics[channel.topic] = md.TopicRecord(
-                    name=channel.topic, type=schema.name if schema else "",
-                    serialization_format=channel.message_encoding,
-                    offered_qos_profiles=qos_yaml.load_profiles(
-                        channel.metadata.get("offered_qos_profiles", "")),
-                    type_description_hash=channel.metadata.get("topic_type_hash", ""))
-            rec.message_count += int(counts.get(cid, 0))
+        add_summary_topics(summary, topics)
         count = stats.message_count if stats else 0
         file_records.append(md.FileRecord(
             path=file.name, start_ns=stats.message_start_time if count else 0,
             end_ns=stats.message_end_time if count else 0, message_count=count))
-    info = md.build_metadata(list(topics.values()), file_records, compression=compression)
+    records = [md.TopicRecord(name=t.name, type=t.type, serialization_format=t.encoding,
+                              offered_qos_profiles=t.offered_qos_profiles, type_description_hash=t.type_hash,
+                              message_count=t.message_count) for t in topics.values()]
+    info = md.build_metadata(records, file_records, compression=compression)
     return md.write_metadata(folder, info)
 
 
