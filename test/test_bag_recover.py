@@ -88,9 +88,22 @@ def test_complete_file_is_left_alone_and_cli_reports(complete_bag, tmp_path, cap
     assert (folder / "metadata.yaml").is_file()
 
 
-def test_cut_inside_the_header_area_gives_an_empty_bag(complete_bag, tmp_path):
+def test_cut_inside_the_header_area_is_refused_and_left_alone(complete_bag, tmp_path):
+    # 40 bytes: the magic and part of the Header record, nothing valid to recover
     src, _ = complete_bag
-    folder, _ = cut_copy(src, tmp_path, 40)
+    folder, dst = cut_copy(src, tmp_path, 40)
+    with pytest.raises(reader.BagError, match="no whole MCAP header.*nothing to recover"):
+        recover.recover_bag(folder)
+    assert dst.read_bytes() == src.read_bytes()[:40]
+    assert sorted(p.name for p in folder.iterdir()) == ["crash_0.mcap"]
+
+
+def test_cut_after_the_channels_gives_an_empty_bag(complete_bag, tmp_path):
+    src, ends = complete_bag
+    with open(src, "rb") as f:
+        first_chunk = min(c.chunk_start_offset for c in make_reader(f).get_summary().chunk_indexes)
+    folder, _ = cut_copy(src, tmp_path, first_chunk)
     [result] = recover.recover_bag(folder)
     assert result.messages == 0
     assert list(reader.iter_messages(folder)) == []
+    assert reader.topics(folder) == {}  # the channels ride in the first chunk

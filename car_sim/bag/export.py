@@ -154,10 +154,37 @@ def topic_file_name(topic: str) -> str:
 def export_csv(path: str | Path, out_dir: str | Path, topics: Iterable[str] | None = None,
                namespace: str = "") -> list[Path]:
     """One CSV per topic (log_time_ns, publish_time_ns, flattened fields) and, if the bag has
-    odometry, ``trajectory.csv``. Returns the files written."""
+    odometry, ``trajectory.csv``. Returns the files written.
+
+    The bag is checked whole before anything is written (BagError, one line); if a damaged chunk
+    is met while exporting, the CSVs written so far are removed and the BagError raised."""
+    reader.bag_files(path)
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--out {out_dir}: cannot create the folder ({exc.strerror or exc})") from None
     written: list[Path] = []
+    try:
+        _export_topics(path, out_dir, topics, written)
+        try:
+            trajectory = trajectory_from_bag(path, namespace)
+        except reader.BagError:
+            raise
+        except ValueError:  # no odometry (or several cars and no namespace): no trajectory.csv
+            trajectory = None
+        if trajectory is not None:
+            written.append(write_trajectory_csv(trajectory, out_dir / "trajectory.csv"))
+    except reader.BagError:
+        for file in written:
+            file.unlink(missing_ok=True)
+        raise
+    return written
+
+
+def _export_topics(path: str | Path, out_dir: Path, topics: Iterable[str] | None,
+                   written: list[Path]) -> None:
+    """Write one CSV per topic into ``out_dir``, appending each file to ``written`` as it opens."""
     writers: dict[str, tuple[Any, csv.DictWriter]] = {}
     try:
         for message, msg in reader.read_messages(path, topics):
@@ -167,18 +194,11 @@ def export_csv(path: str | Path, out_dir: str | Path, topics: Iterable[str] | No
             if entry is None:
                 file_path = out_dir / topic_file_name(message.topic)
                 handle = open(file_path, "w", newline="")
+                written.append(file_path)
                 dict_writer = csv.DictWriter(handle, fieldnames=list(row), extrasaction="ignore")
                 dict_writer.writeheader()
                 entry = writers[message.topic] = (handle, dict_writer)
-                written.append(file_path)
             entry[1].writerow(row)
     finally:
         for handle, _ in writers.values():
             handle.close()
-    try:
-        trajectory = trajectory_from_bag(path, namespace)
-    except ValueError:
-        trajectory = None
-    if trajectory is not None:
-        written.append(write_trajectory_csv(trajectory, out_dir / "trajectory.csv"))
-    return written

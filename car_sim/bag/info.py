@@ -7,7 +7,7 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from car_sim.bag.reader import bag_files
+from car_sim.bag.reader import BagError, bag_files, damaged, one_line
 
 
 @dataclass
@@ -49,26 +49,34 @@ def bag_info(path: str | Path) -> BagInfo:
     """Files, start, end, duration and per-topic type, count and encoding of a bag."""
     info = BagInfo(path=str(path))
     starts, ends = [], []
-    for file in bag_files(path):
-        with open(file, "rb") as stream:
-            summary = make_reader(stream).get_summary()
-        if summary is None or summary.statistics is None:
-            raise ValueError(f"{file} has no summary (recorder killed?): run 'car bag recover {path}'")
-        stats = summary.statistics
-        info.files.append(FileSummary(file.name, file.stat().st_size, stats.message_count,
-                                      stats.message_start_time, stats.message_end_time))
-        if stats.message_count:
-            starts.append(stats.message_start_time)
-            ends.append(stats.message_end_time)
-        info.message_count += stats.message_count
-        for cid, channel in summary.channels.items():
-            schema = summary.schemas.get(channel.schema_id)
-            topic = info.topics.setdefault(channel.topic, TopicSummary(
-                channel.topic, schema.name if schema else "", channel.message_encoding))
-            topic.message_count += int(stats.channel_message_counts.get(cid, 0))
+    for file in bag_files(path):  # BagError (one line) for a bag that is not whole
+        try:
+            _add_file(info, file, starts, ends)
+        except BagError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a summary without CRC can still hold nonsense
+            raise damaged(path, [f"{file}: damaged summary ({type(exc).__name__}: {one_line(exc)})"]) from None
     info.start_ns = min(starts, default=0)
     info.end_ns = max(ends, default=0)
     return info
+
+
+def _add_file(info: BagInfo, file: Path, starts: list[int], ends: list[int]) -> None:
+    """Add one checked file's summary (counts, span, topics) to ``info``."""
+    with open(file, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    stats = summary.statistics
+    info.files.append(FileSummary(file.name, file.stat().st_size, stats.message_count,
+                                  stats.message_start_time, stats.message_end_time))
+    if stats.message_count:
+        starts.append(stats.message_start_time)
+        ends.append(stats.message_end_time)
+    info.message_count += stats.message_count
+    for cid, channel in summary.channels.items():
+        schema = summary.schemas.get(channel.schema_id)
+        topic = info.topics.setdefault(channel.topic, TopicSummary(
+            channel.topic, schema.name if schema else "", channel.message_encoding))
+        topic.message_count += int(stats.channel_message_counts.get(cid, 0))
 
 
 def _time(ns: int) -> str:

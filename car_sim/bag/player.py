@@ -95,6 +95,7 @@ def _first_log_time(bag: str) -> int | None:
 
 def run(args: argparse.Namespace) -> int:
     _check(args)
+    reader.bag_files(args.bag)  # a damaged bag: one line (BagError) before ROS starts
     import rclpy
     rclpy.init(args=["car_play", "--ros-args", *args.ros_args] if args.ros_args else None)
     node = rclpy.create_node("bag_player")

@@ -9,7 +9,11 @@ profile). The original is kept beside it as ``<file>.truncated``; ``metadata.yam
 from every file of the bag.
 
 What is lost is exactly the chunk in progress at the kill: the writer bounds it by
-``chunk_size`` bytes and ``max_chunk_interval`` seconds (see car_sim.bag.writer).
+``chunk_size`` bytes and ``max_chunk_interval`` seconds (see car_sim.bag.writer). A chunk whose
+CRC does not match (a bit flip) but whose record is whole is skipped, and reading goes on.
+
+A file with nothing valid in it (empty, not MCAP, cut inside its MCAP header) is refused with a
+BagError (one line, ``car bag recover`` exits 2) and left untouched; so is a folder holding one.
 """
 from __future__ import annotations
 
@@ -17,7 +21,6 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
@@ -25,8 +28,12 @@ from mcap.writer import CompressionType, Writer
 
 from car_sim.bag import metadata as md
 from car_sim.bag import qos as qos_yaml
-from car_sim.bag.reader import TopicInfo, add_summary_topics, mcap_files_in
+from car_sim.bag.reader import (MCAP_MAGIC, BagError, TopicInfo, add_summary_topics, mcap_files_in,
+                                mcap_problem, one_line)
 from car_sim.bag.writer import LIBRARY
+
+
+DATA_END_REASON = "end of the data section"
 
 
 @dataclass
@@ -40,26 +47,65 @@ class RecoveryResult:
     last_log_time_ns: int = 0
     valid_bytes: int = 0                # bytes of the original up to the last whole record
     discarded_bytes: int = 0            # trailing bytes of the incomplete record(s)
+    skipped_chunks: int = 0             # whole chunk records whose content did not check (CRC)
     stop_reason: str = ""
 
     def note(self) -> str:
         if not self.recovered:
             return f"{self.path.name}: complete, nothing to recover ({self.messages} messages)"
         topics = ", ".join(f"{t} {n}" for t, n in sorted(self.per_topic.items()))
+        skipped = (f"; skipped {self.skipped_chunks} damaged chunks (CRC mismatch)"
+                   if self.skipped_chunks else "")
         return (f"{self.path.name}: recovered {self.messages} messages in {self.chunks} complete "
-                f"chunks ({topics}); last log time {self.last_log_time_ns} ns; discarded the last "
-                f"{self.discarded_bytes} bytes ({self.stop_reason}). Messages that were still in "
-                "the recorder's chunk in progress when it died never reached the file and are lost "
-                "(at most chunk_size bytes or max_chunk_interval seconds of messages).")
+                f"chunks ({topics}){skipped}; last log time {self.last_log_time_ns} ns; discarded the last "
+                f"{self.discarded_bytes} bytes ({self.stop_reason})." + (
+                    "" if self.reached_data_end else
+                    " Messages that were still in the recorder's chunk in progress when it died never "
+                    "reached the file and are lost (at most chunk_size bytes or max_chunk_interval "
+                    "seconds of messages)."))
+
+    @property
+    def reached_data_end(self) -> bool:
+        """The whole data section was read (the damage was in the summary, footer or a chunk)."""
+        return self.stop_reason.startswith(DATA_END_REASON)
 
 
 def is_complete(path: Path) -> bool:
-    """True if the MCAP file has a readable summary (it was closed cleanly)."""
+    """True if the MCAP file was closed cleanly (footer, summary whose CRC matches) and every
+    record, chunks with their CRC, reads back."""
+    if mcap_problem(Path(path)) is not None:
+        return False
     try:
         with open(path, "rb") as stream:
-            return make_reader(stream).get_summary() is not None
-    except (McapError, EOFError, ValueError, OSError, Exception):
+            for _ in StreamReader(stream, validate_crcs=True).records:
+                pass
+    except Exception:  # noqa: BLE001 - any damaged record
         return False
+    return True
+
+
+def check_recoverable(path: Path) -> None:
+    """BagError unless ``path`` starts with the MCAP magic and a whole Header record (else there
+    is nothing valid to recover)."""
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(len(MCAP_MAGIC))
+            if not head:
+                raise BagError(f"{path}: empty file (0 bytes): nothing to recover")
+            if head != MCAP_MAGIC:
+                raise BagError(f"{path}: not an MCAP file (no MCAP magic at its start): nothing to recover")
+            stream.seek(0)
+            first = next(StreamReader(stream).records)
+    except OSError as exc:
+        raise BagError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    except BagError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - cut or garbled header
+        raise BagError(f"{path}: no whole MCAP header ({type(exc).__name__}: {one_line(exc)}): "
+                       "nothing to recover") from None
+    if not isinstance(first, Header):
+        raise BagError(f"{path}: no MCAP header after the magic (found {type(first).__name__}): "
+                       "nothing to recover")
 
 
 def _compression_of(name: str) -> CompressionType:
@@ -69,6 +115,7 @@ def _compression_of(name: str) -> CompressionType:
 def recover_file(path: str | Path, keep_original: bool = True) -> RecoveryResult:
     """Rebuild ``path`` in place from its complete records (no-op if it is already complete)."""
     path = Path(path)
+    check_recoverable(path)
     if is_complete(path):
         with open(path, "rb") as stream:
             stats = make_reader(stream).get_summary().statistics
@@ -127,13 +174,15 @@ def recover_file(path: str | Path, keep_original: bool = True) -> RecoveryResult
                 elif isinstance(record, Chunk):
                     try:
                         inner = breakup_chunk(record, validate_crc=True)
-                    except Exception as exc:  # a corrupt chunk ends the usable data
-                        result.stop_reason = f"corrupt chunk: {exc}"
-                        break
+                    except Exception:  # noqa: BLE001 - whole record, damaged content: skip it
+                        result.skipped_chunks += 1
+                        result.valid_bytes = reader._stream.count
+                        continue
                     for item in inner:
                         emit(item, record.compression)
                     result.chunks += 1
                 elif isinstance(record, (DataEnd, Footer)):
+                    result.stop_reason = f"{DATA_END_REASON}: the old summary and footer, rebuilt"
                     break
                 else:
                     emit(record, "")
@@ -215,16 +264,20 @@ def recover_bag(path: str | Path, keep_original: bool = True) -> list[RecoveryRe
     ``metadata.yaml``. Returns one result per file."""
     path = Path(path)
     if path.is_file():
+        if path.suffix != ".mcap":
+            raise BagError(f"{path} is not an .mcap file (a bag is a folder or an .mcap file)")
         results = [recover_file(path, keep_original)]
         folder = path.parent
         if folder.name and path.stem.startswith(folder.name + "_"):
             rebuild_metadata(folder)
         return results
     if not path.is_dir():
-        raise ValueError(f"bag {path} does not exist")
-    files = sorted(path.glob("*.mcap"))
+        raise BagError(f"bag {path} does not exist")
+    files = mcap_files_in(path)
     if not files:
-        raise ValueError(f"bag folder {path} holds no .mcap file")
+        raise BagError(f"bag folder {path} holds no .mcap file: nothing to recover")
+    for file in files:  # refuse before touching any file
+        check_recoverable(file)
     results = [recover_file(f, keep_original) for f in files]
     rebuild_metadata(path)
     return results
