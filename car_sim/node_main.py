@@ -13,14 +13,16 @@ NodeT = TypeVar("NodeT")
 
 
 def create_node(executable: str, factory: Callable[[], NodeT], argv: list[str] | None,
-                help_text: Callable[[], str]) -> tuple[NodeT | None, int]:
-    """``(node, 0)``, or ``(None, exit_code)`` after printing help (0) or the error (2)."""
+                help_text: Callable[[], str], **init_options) -> tuple[NodeT | None, int]:
+    """``(node, 0)``, or ``(None, exit_code)`` after printing help (0) or the error (2).
+    ``init_options`` go to ``rclpy.init`` (e.g. ``signal_handler_options``). Help is printed
+    before ROS starts: nothing is created, nothing is published."""
     argv = sys.argv if argv is None else argv
     if "--help" in argv[1:] or "-h" in argv[1:]:
         print(help_text())
         return None, 0
     try:
-        rclpy.init(args=argv)
+        rclpy.init(args=argv, **init_options)
     except Exception as exc:  # noqa: BLE001 - e.g. an unparsable -p value
         print(f"{executable}: error: {exc}", file=sys.stderr)
         return None, 2

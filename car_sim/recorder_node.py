@@ -6,19 +6,22 @@ transient-local only if every publisher offers it, so latched topics arrive too)
 is written with log time = arrival time on the node clock (sim time under ``use_sim_time``) and
 publish time = the DDS source timestamp. SIGINT or SIGTERM closes the bag cleanly.
 
-Parameters: ``output`` (bag folder), ``topics`` (string list, empty = all), ``regex``,
-``exclude`` (regex), ``max_bag_size`` (bytes, 0 = no split), ``max_bag_duration`` (s, 0 = none),
-``chunk_size`` (bytes), ``max_chunk_interval`` (s), ``compression`` (none|lz4|zstd),
-``discovery_period`` (s), ``qos_depth`` (subscription history depth), ``use_sim_time``.
+Usage: recorder [--help] --ros-args -p output:=BAG [-p name:=value ...]
+
+Every parameter is checked before the bag folder is created: a refused one gives one line naming
+it and its valid values, exit code 2, and no folder. ``--help`` prints this and starts nothing.
 """
 from __future__ import annotations
 
+import math
+import os
 import re
 import signal
 import sys
 import time
 from datetime import datetime
-from typing import Callable
+from pathlib import Path
+from typing import Any, Callable
 
 import rclpy
 import rclpy.executors
@@ -31,12 +34,84 @@ from rclpy.signals import SignalHandlerOptions
 from car_sim.fast_wait import SubscriptionPoller
 from car_sim.bag import qos as qos_yaml
 from car_sim.bag import schemas
-from car_sim.bag.writer import BagWriter
+from car_sim.bag.writer import COMPRESSIONS, BagWriter, compression_type
+from car_sim.node_main import create_node
+from car_sim.node_params import Param, declare, non_negative, one_of, positive
 
 #: at most this many further messages are taken from a subscription in one callback
 DRAIN_LIMIT = 500
 #: topics that are never recorded (ROS internals with hidden names are skipped anyway)
 ALWAYS_EXCLUDED = ("/parameter_events",)
+
+
+def _int_at_least(minimum: int) -> Callable[[Any], bool]:
+    return lambda x: isinstance(x, int) and not isinstance(x, bool) and x >= minimum
+
+
+def _regex(x: Any) -> bool:
+    if not isinstance(x, str):
+        return False
+    try:
+        re.compile(x)
+    except re.error:
+        return False
+    return True
+
+
+def _topic_list(x: Any) -> bool:
+    return x is None or (isinstance(x, list) and all(isinstance(t, str) and t.strip() for t in x))
+
+
+PARAMETERS = [
+    Param("output", "", "Bag folder to create; empty = ./rosbag2_<date>.",
+          "a folder that does not exist or is empty, in a writable place", lambda x: isinstance(x, str)),
+    Param("topics", None, "Topics to record (unset = every topic, or those of regex).",
+          "a non-empty list of topic names, e.g. [odom, /clock]", _topic_list),
+    Param("regex", "", "Also record the topics matching this regular expression.",
+          "a valid regular expression", _regex),
+    Param("exclude", "", "Do not record the topics matching this regular expression.",
+          "a valid regular expression", _regex),
+    Param("max_bag_size", 0, "Start a new file of the bag past this size, bytes; 0 = never.",
+          "an integer >= 0 (bytes)", _int_at_least(0)),
+    Param("max_bag_duration", 0.0, "Start a new file of the bag past this span of log time, s; 0 = never.",
+          ">= 0 s (finite)", non_negative),
+    Param("chunk_size", 1 << 20, "Write the chunk in progress when it holds this many bytes.",
+          "an integer >= 1024 (bytes)", _int_at_least(1024)),
+    Param("max_chunk_interval", 0.25, "Write the chunk in progress at the latest this long after its "
+          "first message, s (bounds what a SIGKILL loses).", "> 0 s (finite)", positive),
+    Param("compression", "none", "Chunk compression.", "one of " + ", ".join(COMPRESSIONS),
+          one_of(*COMPRESSIONS)),
+    Param("discovery_period", 0.1, "Look for new topics this often, s.", "> 0 s (finite)", positive),
+    Param("qos_depth", 10000, "History depth of each subscription, messages.", "an integer >= 1",
+          _int_at_least(1)),
+]
+
+
+def help_text() -> str:
+    lines = [__doc__, "Parameters (--ros-args -p name:=value):"]
+    lines += [f"  {p.name:20s} default {p.default!r:12s} {p.description} Valid: {p.valid}."
+              for p in PARAMETERS]
+    lines.append(f"  {'use_sim_time':20s} default {False!r:12s} Log times from /clock.")
+    return "\n".join(lines)
+
+
+def output_problem(output: str) -> str:
+    """'' if the bag folder ``output`` can be created (or is an empty folder), else why not."""
+    path = Path(output)
+    if path.exists():
+        if not path.is_dir():
+            return f"parameter 'output': {output} exists and is not a folder"
+        if any(path.iterdir()):
+            return f"parameter 'output': {output} already exists and is not empty (give a new folder)"
+        return "" if os.access(path, os.W_OK | os.X_OK) else f"parameter 'output': {output} is not writable"
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"parameter 'output': cannot create {output} ({parent} is not a folder)"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"parameter 'output': cannot create {output} ({parent} is not writable)"
+    return ""
 
 
 def topic_selected(name: str, topics: list[str], regex: re.Pattern | None,
@@ -57,42 +132,22 @@ def topic_selected(name: str, topics: list[str], regex: re.Pattern | None,
 class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
-        self.declare_parameter("output", "")
-        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
-        self.declare_parameter("regex", "")
-        self.declare_parameter("exclude", "")
-        self.declare_parameter("max_bag_size", 0)
-        self.declare_parameter("max_bag_duration", 0.0)
-        self.declare_parameter("chunk_size", 1 << 20)
-        self.declare_parameter("max_chunk_interval", 0.25)
-        self.declare_parameter("compression", "none")
-        self.declare_parameter("discovery_period", 0.1)
-        self.declare_parameter("qos_depth", 10000)
-        param = self.get_parameter
-        output = param("output").value or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
-        try:
-            topics = list(param("topics").value or [])
-        except Exception:
-            topics = []
-        self.topics = [self.resolve_topic_name(t) for t in topics if t]
-        regex, exclude = param("regex").value, param("exclude").value
-        try:
-            self.regex = re.compile(regex) if regex else None
-            self.exclude = re.compile(exclude) if exclude else None
-        except re.error as exc:
-            raise ValueError(f"regex/exclude is not a valid regular expression: {exc}") from None
-        discovery_period = float(param("discovery_period").value)
-        if not discovery_period > 0:
-            raise ValueError(f"discovery_period must be > 0 s, got {discovery_period}")
-        self.qos_depth = int(param("qos_depth").value)
-        if self.qos_depth < 1:
-            raise ValueError(f"qos_depth must be >= 1, got {self.qos_depth}")
+        p = declare(self, PARAMETERS)
+        self.topics = self._topic_names(p["topics"])
+        self.regex = re.compile(p["regex"]) if p["regex"] else None
+        self.exclude = re.compile(p["exclude"]) if p["exclude"] else None
+        self.qos_depth = p["qos_depth"]
+        compression_type(p["compression"])  # lz4/zstd installed? (ValueError names 'compression')
+        output = p["output"] or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+        problem = output_problem(output)
+        if problem:
+            raise ValueError(problem)
+        # Everything is checked: only now is the bag folder created.
         self.writer = BagWriter(
-            output, chunk_size=int(param("chunk_size").value),
-            max_chunk_interval=float(param("max_chunk_interval").value),
-            max_bag_size=int(param("max_bag_size").value),
-            max_bag_duration=float(param("max_bag_duration").value),
-            compression=str(param("compression").value))
+            output, chunk_size=p["chunk_size"], max_chunk_interval=p["max_chunk_interval"],
+            max_bag_size=p["max_bag_size"], max_bag_duration=p["max_bag_duration"],
+            compression=p["compression"])
+        discovery_period = p["discovery_period"]
         self.subscriptions_by_topic: dict[str, object] = {}
         self.refused: set[str] = set()
         self.received = 0
@@ -103,6 +158,23 @@ class RecorderNode(Node):
             max(0.01, self.writer.max_chunk_interval / 4), self.writer.flush_if_due, clock=steady)
         self.get_logger().info(f"recording to {self.writer.folder}")
         self.discover()
+
+    def _topic_names(self, topics: list[str] | None) -> list[str]:
+        """The resolved names of the ``topics`` parameter; ValueError for an explicitly empty list
+        or a name that is not a valid topic name."""
+        if topics is None:
+            if "topics" in getattr(self, "_parameter_overrides", {}):  # -p topics:=[]
+                raise ValueError("parameter 'topics' must be a non-empty list of topic names, got []; "
+                                 "leave it unset to record every topic")
+            return []
+        names = []
+        for topic in topics:
+            try:
+                names.append(self.resolve_topic_name(topic.strip()))
+            except Exception as exc:  # noqa: BLE001 - rclpy raises RCLError for invalid names
+                reason = " ".join(str(exc).split(", at ")[0].split())
+                raise ValueError(f"parameter 'topics': {topic!r} is not a valid topic name ({reason})") from None
+        return names
 
     def discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
@@ -207,24 +279,21 @@ def spin_batched(node: "RecorderNode", stop: Callable[[], bool], batch_period: f
 def main(argv: list[str] | None = None) -> int:
     # SIGINT and SIGTERM only ask to stop; the loop then drains the queues and closes the bag.
     stop_requested: list[int] = []
-    rclpy.init(args=argv if argv is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    node, code = create_node("recorder", RecorderNode, argv, help_text,
+                             signal_handler_options=SignalHandlerOptions.NO)
+    if node is None:
+        return code
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
-    node = None
     try:
-        node = RecorderNode()
         spin_batched(node, lambda: bool(stop_requested))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
-        print(f"recorder: error: {exc}", file=sys.stderr)
-        return 2
     finally:
-        if node is not None:
-            node.close()
-            print(f"recorder: closed {node.writer.folder} with {node.writer.message_count} messages",
-                  file=sys.stderr)
-            node.destroy_node()
+        node.close()
+        print(f"recorder: closed {node.writer.folder} with {node.writer.message_count} messages",
+              file=sys.stderr)
+        node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -115,6 +116,86 @@ def test_topic_selection(processes, tmp_path):
 def test_bad_parameter_is_refused(processes, tmp_path):
     proc = start_recorder(processes, tmp_path / "x", "compression:=gzip")
     assert proc.wait(20) == 2
+
+
+def run_in(cwd: Path, env: dict, cmd: list[str], timeout: float = 60.0) -> subprocess.CompletedProcess:
+    """Run ``cmd`` in ``cwd``; a command that does not end is killed (subprocess.run's timeout)."""
+    return subprocess.run(cmd, cwd=cwd, env=env, stdin=subprocess.DEVNULL, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+RECORDER = [sys.executable, "-m", "car_sim.recorder_node"]
+
+
+@pytest.mark.parametrize("flag", ["--help", "-h"])
+def test_help_prints_help_and_records_nothing(flag, ros_env, tmp_path):
+    # it used to start recording into ./rosbag2_<date>/ and never exit
+    done = run_in(tmp_path, ros_env, [*RECORDER, flag], timeout=30)
+    assert done.returncode == 0, done.stderr
+    assert "Parameters" in done.stdout and "compression" in done.stdout and "output" in done.stdout
+    assert list(tmp_path.iterdir()) == [], "no bag folder"
+
+
+def _output_under_a_file(tmp: Path) -> list[str]:
+    (tmp / "a_file").write_text("x")
+    return ["-p", f"output:={tmp / 'a_file' / 'bag'}"]
+
+
+BAD_PARAMETERS = {
+    "compression": ["-p", "compression:=bogus"],
+    "output": None,  # under a regular file: cannot be created
+    "topics": ["-p", "topics:=[]"],
+    "topics ": ["-p", "topics:=['']"],
+    "topics  ": ["-p", "topics:=odom"],
+    "topics   ": ["-p", "topics:=['bad name!']"],
+    "chunk_size": ["-p", "chunk_size:=10"],
+    "qos_depth": ["-p", "qos_depth:=1.5"],
+    "max_bag_duration": ["-p", "max_bag_duration:=.nan"],
+    "max_chunk_interval": ["-p", "max_chunk_interval:=0.0"],
+    "regex": ["-p", "regex:=("],
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_PARAMETERS))
+def test_bad_parameters_are_refused_before_any_folder(name, ros_env, tmp_path):
+    args = BAD_PARAMETERS[name] or _output_under_a_file(tmp_path)
+    if name != "output":
+        args = [*args, "-p", f"output:={tmp_path / 'bag'}"]
+    before = set(tmp_path.iterdir())
+    done = run_in(tmp_path, ros_env, [*RECORDER, "--ros-args", *args], timeout=30)
+    assert done.returncode == 2, (done.stdout, done.stderr)
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
+    assert f"'{name.strip()}'" in lines[0], lines[0]
+    assert set(tmp_path.iterdir()) == before, "no folder is created"
+
+
+def test_bad_parameter_default_output_creates_nothing(ros_env, tmp_path):
+    done = run_in(tmp_path, ros_env, [*RECORDER, "--ros-args", "-p", "compression:=bogus"], timeout=30)
+    assert done.returncode == 2 and "none, lz4, zstd" in done.stderr
+    assert list(tmp_path.iterdir()) == [], "no ./rosbag2_<date>/ left behind"
+
+
+EXECUTABLES = {
+    "simulator": [sys.executable, "-m", "car_sim.simulator_node"],
+    "planner": [sys.executable, "-m", "car_control.planner_node"],
+    "controller": [sys.executable, "-m", "car_control.controller_node"],
+    "recorder": RECORDER,
+    "car": [sys.executable, "-m", "car_tools.cli"],
+}
+CAR_SUBCOMMANDS = ["run", "paper", "list", "bench", "report", "play", "bag", "bag info", "bag export",
+                   "bag recover"]
+
+
+@pytest.mark.slow
+def test_every_help_starts_nothing(ros_env, tmp_path):
+    commands = [cmd for cmd in EXECUTABLES.values()]
+    commands += [[*EXECUTABLES["car"], *sub.split()] for sub in CAR_SUBCOMMANDS]
+    for cmd in commands:
+        done = run_in(tmp_path, ros_env, [*cmd, "--help"], timeout=60)
+        assert done.returncode == 0, (cmd, done.stderr)
+        assert len(done.stdout.splitlines()) > 3, cmd
+        assert list(tmp_path.iterdir()) == [], (cmd, list(tmp_path.iterdir()))
 
 
 def test_sigkill_then_recover(processes, tmp_path, capsys):

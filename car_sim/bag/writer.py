@@ -12,6 +12,7 @@ index, summary and ``metadata.yaml`` from every complete chunk.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -76,23 +77,27 @@ class BagWriter:
                  custom_data: dict[str, str] | None = None):
         if chunk_size < 1024:
             raise ValueError(f"chunk_size must be >= 1024 bytes, got {chunk_size}")
-        if not max_chunk_interval > 0.0:
+        if not 0.0 < max_chunk_interval < math.inf:
             raise ValueError(f"max_chunk_interval must be > 0 s, got {max_chunk_interval}")
         if max_bag_size < 0:
             raise ValueError(f"max_bag_size must be >= 0 bytes (0 = no split), got {max_bag_size}")
-        if max_bag_duration < 0:
+        if not 0 <= max_bag_duration < math.inf:
             raise ValueError(f"max_bag_duration must be >= 0 s (0 = no split), got {max_bag_duration}")
+        self.compression_name = (compression or "none").lower()
+        self._compression = compression_type(self.compression_name)
+        # Every option is checked before the folder is created.
         self.folder = Path(folder)
         if self.folder.exists() and (not self.folder.is_dir() or any(self.folder.iterdir())):
             raise ValueError(f"output {self.folder} already exists and is not an empty folder")
-        self.folder.mkdir(parents=True, exist_ok=True)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ValueError(f"output {self.folder}: cannot create the folder ({exc.strerror or exc})") from None
         self.name = self.folder.name
         self.chunk_size = int(chunk_size)
         self.max_chunk_interval = float(max_chunk_interval)
         self.max_bag_size = int(max_bag_size)
         self.max_bag_duration_ns = int(max_bag_duration * 1e9)
-        self.compression_name = (compression or "none").lower()
-        self._compression = compression_type(self.compression_name)
         self.custom_data = dict(custom_data or {})
         self.topics: dict[str, _Topic] = {}
         self.files: list[md.FileRecord] = []
