@@ -13,7 +13,6 @@ it and its valid values, exit code 2, and no folder. ``--help`` prints this and 
 """
 from __future__ import annotations
 
-import math
 import os
 import re
 import signal
@@ -28,7 +27,6 @@ import rclpy.executors
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from car_sim.fast_wait import SubscriptionPoller

@@ -198,6 +198,53 @@ def test_every_help_starts_nothing(ros_env, tmp_path):
         assert list(tmp_path.iterdir()) == [], (cmd, list(tmp_path.iterdir()))
 
 
+def messages_on_disk(data: bytes) -> list[tuple[str, int, int, int, bytes]]:
+    """``(topic, log_time, publish_time, sequence, data)`` of every message in a whole,
+    CRC-valid, uncompressed chunk of raw MCAP bytes, read with struct only (independent of the
+    mcap package and of car_sim.bag): what reached the disk in complete chunks."""
+    import struct
+    import zlib
+
+    def string(buf: bytes, o: int) -> tuple[str, int]:
+        (n,) = struct.unpack_from("<I", buf, o)
+        return buf[o + 4:o + 4 + n].decode(), o + 4 + n
+
+    topics: dict[int, str] = {}
+    out = []
+
+    def records(buf: bytes, o: int, end: int):
+        while o + 9 <= end:
+            opcode, length = struct.unpack_from("<BQ", buf, o)
+            if o + 9 + length > end:
+                return
+            yield opcode, buf[o + 9:o + 9 + length]
+            o += 9 + length
+
+    def visit(opcode: int, body: bytes) -> None:
+        if opcode == 0x04:  # Channel
+            cid, _schema = struct.unpack_from("<HH", body, 0)
+            topics[cid], _ = string(body, 4)
+        elif opcode == 0x05:  # Message
+            cid, seq, log_time, pub_time = struct.unpack_from("<HIQQ", body, 0)
+            out.append((topics[cid], log_time, pub_time, seq, body[22:]))
+
+    assert data[:8] == b"\x89MCAP0\r\n"
+    for opcode, body in records(data, 8, len(data)):
+        if opcode == 0x06:  # Chunk
+            _start, _end, size, crc = struct.unpack_from("<QQQI", body, 0)
+            compression, o = string(body, 28)
+            (n,) = struct.unpack_from("<Q", body, o)
+            inner = body[o + 8:o + 8 + n]
+            assert compression == "" and len(inner) == size
+            if crc and zlib.crc32(inner) != crc:
+                continue
+            for inner_opcode, inner_body in records(inner, 0, len(inner)):
+                visit(inner_opcode, inner_body)
+        else:
+            visit(opcode, body)
+    return out
+
+
 def test_sigkill_then_recover(processes, tmp_path, capsys):
     bag = tmp_path / "killed"
     chunk_interval = 0.2
@@ -213,18 +260,32 @@ def test_sigkill_then_recover(processes, tmp_path, capsys):
     kill_ns = time.time_ns()
     os.killpg(recorder.pid, signal.SIGKILL)
     recorder.wait(5)
+    on_disk = mcap_file.read_bytes()  # what the recorder had written when it died
     assert publisher.wait(60) == 0
     assert not (bag / "metadata.yaml").exists(), "a killed recorder cannot have closed the bag"
+    # before recovery: one line naming the problem and car bag recover, exit 2, no traceback
+    for action in (["bag", "info"], ["bag", "export"], ["play"]):
+        extra = ["--csv", "--out", str(tmp_path / "csv")] if action[-1] == "export" else []
+        done = subprocess.run([sys.executable, "-m", "car_tools.cli", *action, str(bag), *extra],
+                              env=processes.env, capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2, (action, done.stderr)
+        assert len(done.stderr.strip().splitlines()) == 1 and "car bag recover" in done.stderr, done.stderr
+        assert "killed_0.mcap" in done.stderr and "Traceback" not in done.stderr
     results = recover.recover_bag(bag)
     note = results[0].note()
+    # every message that reached the disk in a complete chunk is in the recovered bag, no other
+    recovered = [(m.topic, m.log_time_ns, m.publish_time_ns, m.sequence, m.data)
+                 for m in reader.iter_messages(bag)]
+    expected = messages_on_disk(on_disk)
+    assert sorted(recovered) == sorted(expected) and len(recovered) == results[0].messages
     messages = by_topic(bag)
     losses = {}
     for topic, relative in STREAM_TOPICS.items():
         got = messages[topic]
         # a contiguous prefix, equal to what was published
         for k, message in enumerate(got):
-            expected = bag_publisher.make_messages(k, rate)[relative]
-            assert deserialize_message(message.data, type(expected)) == expected
+            expected_msg = bag_publisher.make_messages(k, rate)[relative]
+            assert deserialize_message(message.data, type(expected_msg)) == expected_msg
         first_pub = got[0].publish_time_ns
         published_before_kill = int((kill_ns - first_pub) * 1e-9 * rate) + 1
         losses[topic] = published_before_kill - len(got)

@@ -190,7 +190,9 @@ def recover_file(path: str | Path, keep_original: bool = True) -> RecoveryResult
             else:
                 result.stop_reason = result.stop_reason or "end of file"
         except Exception as exc:  # EndOfFile or a garbled length: the incomplete tail
-            result.stop_reason = f"incomplete record at byte {result.valid_bytes} ({type(exc).__name__})"
+            result.stop_reason = (
+                f"incomplete record at byte {result.valid_bytes} ({type(exc).__name__})"
+                if result.valid_bytes < size else "the file ends after its last whole record, without footer")
         ensure_writer("")
         # Schemas/channels that never carried a message are kept too.
         for cid, channel in channels.items():
