@@ -133,6 +133,9 @@ def test_flipped_chunk_is_named_by_export_and_play(good, tmp_path, capsys):
     assert not list(out.glob("*.csv")), "the partial CSVs are removed"
     with pytest.raises(reader.BagError, match="damaged chunk"):
         list(reader.iter_messages(bag))
+    # play meets the damaged chunk after ROS has started: still one line, exit 2
+    code, _, err = run_car(["play", str(bag), "--delay", "0", "--rate", "1000"], capsys)
+    assert_one_line_error(code, err, name)
 
 
 def test_recover_refuses_what_holds_nothing_valid(good, tmp_path, capsys):
