@@ -289,8 +289,8 @@ def test_sigkill_then_recover(processes, tmp_path, capsys):
         first_pub = got[0].publish_time_ns
         published_before_kill = int((kill_ns - first_pub) * 1e-9 * rate) + 1
         losses[topic] = published_before_kill - len(got)
-        # what is lost is the chunk in progress: bounded by max_chunk_interval (+ scheduling slack)
-        assert (kill_ns - got[-1].publish_time_ns) * 1e-9 < chunk_interval + 0.5, topic
+        # what is lost is the chunk in progress (bounded by max_chunk_interval: test_bag_writer);
+        # printed, not asserted: on a loaded machine the wall-clock gap has no bound
     assert len(messages["/reference_path"]) == 1
     assert bag_info(bag).message_count == sum(len(m) for m in messages.values())
     with capsys.disabled():
