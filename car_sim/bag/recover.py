@@ -209,9 +209,19 @@ def recover_file(path: str | Path, keep_original: bool = True) -> RecoveryResult
         out.close()
     result.discarded_bytes = max(0, size - result.valid_bytes)
     if keep_original:
-        os.replace(path, path.with_name(path.name + ".truncated"))
-    os.replace(tmp, path)
+        _keep_beside(path, path.with_name(path.name + ".truncated"))
+    os.replace(tmp, path)  # atomic: the bag's file is the old one or the recovered one, never absent
     return result
+
+
+def _keep_beside(path: Path, backup: Path) -> None:
+    """Keep the damaged ``path`` as ``backup`` (a hard link, else a copy), ``path`` staying in place."""
+    backup.unlink(missing_ok=True)
+    try:
+        os.link(path, backup)
+    except OSError:
+        import shutil
+        shutil.copy2(path, backup)
 
 
 def _serialized_metadata(name: str, channels: dict[int, Channel], schemas: dict[int, Schema],
