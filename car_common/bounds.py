@@ -33,16 +33,26 @@ class Bounds:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field and its valid range."""
-        checks = (
-            ("max_speed", self.max_speed, "in (0, 1e3] m/s", 0 < self.max_speed <= 1e3),
-            ("max_steering_rate", self.max_steering_rate, "in (0, 1e4] rad/s", 0 < self.max_steering_rate <= 1e4),
-            ("max_steering_angle", self.max_steering_angle, "in (0, pi/2) rad",
-             0 < self.max_steering_angle < math.pi / 2),
-            ("workspace", self.workspace, "in (0, 1e7] m", 0 < self.workspace <= 1e7),
-        )
-        for name, value, valid, ok in checks:
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
+        for name, (valid, ok) in BOUND_RANGES.items():
+            value = getattr(self, name)
+            if not bound_ok(name, value):
                 raise ValueError(f"{name} must be {valid}, got {value!r}")
+
+
+#: Valid range of each field of :class:`Bounds`: (text, predicate on a finite number). Nodes declare
+#: the fields as parameters of the same names with these ranges.
+BOUND_RANGES = {
+    "max_speed": ("in (0, 1e3] m/s", lambda v: 0 < v <= 1e3),
+    "max_steering_rate": ("in (0, 1e4] rad/s", lambda v: 0 < v <= 1e4),
+    "max_steering_angle": ("in (0, pi/2) rad", lambda v: 0 < v < math.pi / 2),
+    "workspace": ("in (0, 1e7] m", lambda v: 0 < v <= 1e7),
+}
+
+
+def bound_ok(name: str, value: object) -> bool:
+    """Whether ``value`` is a valid ``name`` field of :class:`Bounds`."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            and BOUND_RANGES[name][1](value))
 
 
 DEFAULT_BOUNDS = Bounds()

@@ -23,6 +23,12 @@ control_period         0.001                   s, in [1e-5, 1]: realtime command
 reference_timeout      1.0                     s, > 0: see "references" below
 state_timeout          0.5                     s, > 0: realtime only, a state older than this
                                                (node clock) is stale
+max_speed              50.0                    m/s, in (0, 1e3]: input guard, |v1| of a command
+max_steering_rate      100.0                   rad/s, in (0, 1e4]: input guard, |v2| of a command
+max_steering_angle     1.57                    rad, in (0, pi/2): input guard, |phi| of a state
+workspace              1000.0                  m, in (0, 1e7]: input guard, |x|, |y| of a state,
+                                               a reference point or an initialpose
+                                               (the four bounds: start-up only, see "Guards")
 use_sim_time           (rclpy)                 true in simulation
 =====================  ======================  ==================================================
 
@@ -58,9 +64,36 @@ latched reference arriving a moment after the simulator's first state does not c
 ``t > end + reference_timeout``: zero command. Malformed references (empty, non-finite,
 non-monotonic times) are dropped and counted, the previous one stays in use.
 
-Guards: malformed or non-finite states are dropped, counted, and answered with a zero command; a
-strategy that raises or returns a non-finite value gives a zero command (reported); nothing ever
-publishes NaN.
+Guards (the input guard, design.md "Time and stepping", bounds of :mod:`car_common.bounds`):
+
+- a malformed or non-finite state (``dropped_state``) and a state beyond the bounds (outside the
+  workspace, |phi| > max_steering_angle: ``dropped_state_<reason>``) is dropped, counted, named in
+  ``last_drop_reason``, answered with a zero command (``zero_refused_state``; lockstep never
+  deadlocks) and the strategy is reset, so the next sane state is answered exactly as a fresh
+  strategy answers it: a refused state can never poison a law's internal state;
+- a reference with a point outside the workspace is dropped (``dropped_<kind>_workspace_bound``),
+  the previous one stays in use;
+- a command beyond max_speed / max_steering_rate is saturated (clipped to the bound) in
+  :meth:`Strategy.safe_command`, the same function the headless runner uses (so ROS stays bit-equal
+  to headless), counted as ``saturated_commands`` / ``saturated_<bound>`` with ``last_saturation``;
+- a strategy that raises or returns a non-finite value gives a zero command (reported).
+Nothing this node publishes is non-finite or beyond its bounds. Set the same bounds on the
+simulator, which drops (not clips) commands beyond its own.
+
+``initialpose`` (geometry_msgs/PoseWithCovarianceStamped, the simulator's teleport): the strategy
+is reset (``initialpose_resets``) and the next state is answered anew, not with the command cached
+for the old pose; a pose the simulator refuses (non-finite, outside the workspace) is refused here
+too (``dropped_initialpose_<reason>``).
+
+Late join and restart (defined behaviour): a controller that starts while a run is under way, or
+restarts after a crash, has a fresh strategy; it answers the first state it receives (in lockstep
+the simulator re-publishes the state it waits on every ``republish_period``) as soon as it holds
+the latched reference, tracking the reference AT THE CURRENT SIM TIME ``t = stamp_ns * 1e-9``: the
+reference is indexed by absolute sim time, so the car is asked to be where the reference is now,
+not where it was when the run began. A law started far from its reference (or with a compensator
+that must catch up) may ask for more than the car can do: those first commands are saturated at
+the bounds and reported (``saturated_*``, a warning in the log at the first one); the law's own
+convergence then takes over. Nothing is replayed from sim time 0.
 """
 from __future__ import annotations
 
@@ -72,9 +105,10 @@ import time
 from collections import Counter
 from typing import Any, Mapping
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -83,12 +117,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from car_common.bounds import WORKSPACE_BOUND, Bounds, pose_problem, state_problem
 from car_control import strategies as registry
 from car_control.reference_messages import msg_to_goal, msg_to_path, msg_to_trajectory
 from car_control.reference_types import ReferenceKind
 from car_control.strategies.base import Strategy, describe_range, validate_gains
 from car_sim.node_main import create_node, freeze_heap
-from car_sim.node_params import Param, check_value, coerce, one_of, positive
+from car_sim.frames import quaternion_to_yaw
+from car_sim.node_params import Param, bound_params, bounds_from, check_value, coerce, one_of, positive
 from car_sim.ros_messages import DRIVE, STEERING, STREAM_QOS, state_from_fields
 from car_sim.state_wire import JointStateEncoder, JointStateFields, OdomPose, decode_joint_state, decode_odom
 
@@ -117,6 +153,7 @@ PARAMETERS = [
           "finite, > 0 s", positive, read_only=False),
     Param("state_timeout", 0.5, "Realtime: a state older than this (node clock) is stale, s.", "finite, > 0 s",
           positive, read_only=False),
+    *bound_params(read_only=True),
 ]
 
 
@@ -161,6 +198,26 @@ def ros_value(value: Any) -> Any:
         return list(value)
     except TypeError:
         return value
+
+
+def reference_points_problem(bounds: Bounds, reference: Any) -> str:
+    """'' when every point of a parsed reference lies in the workspace, else the refusal text.
+
+    Handles what :mod:`car_control.reference_messages` builds: a goal (``x``, ``y``), a sampled
+    trajectory or path (columns ``x``, ``y``) and a path sequence (``segments``)."""
+    parts = getattr(reference, "segments", None) or [reference]
+    largest = 0.0
+    for part in parts:
+        for column in ("x", "y"):
+            values = getattr(part, column, None)
+            if values is None:
+                continue
+            column_values = np.abs(np.asarray(values, dtype=float)).ravel()
+            if column_values.size:
+                largest = max(largest, float(column_values.max()))
+    if not largest <= bounds.workspace:
+        return f"a point at |x| or |y| = {largest:g} m is outside the workspace (<= {bounds.workspace:g} m)"
+    return ""
 
 
 def check_strategy_name(name: Any, available: Mapping[str, Any], unavailable: Mapping[str, str]) -> None:
@@ -269,6 +326,7 @@ class ControllerNode(Node):
                 self.gain_owner[full] = (name, f.name)
                 self.gain_values[name][f.name] = ros_value(self.get_parameter(full).value)
         self._check(self.values, self.gain_values, self.gain_values.keys())
+        self.bounds = bounds_from(self.values)
         self.mode = self.values["mode"]
         self.strategy = self._make(self.values, self.gain_values)
         self.kind = ReferenceKind(self.strategy.reference_kind)
@@ -289,6 +347,8 @@ class ControllerNode(Node):
         self.zero_reasons: Counter[str] = Counter()
         self.dropped: Counter[str] = Counter()
         self.guard_counts: Counter[str] = Counter()
+        self.saturations: Counter[str] = Counter()   # commands clipped to a bound, by bound
+        self.last_saturation = ""
         self.last_drop_reason = ""
         self.last_guard = ""
         self.last_zero_reason = ""
@@ -307,6 +367,7 @@ class ControllerNode(Node):
                                  self._on_trajectory, LATCHED)
         self.create_subscription(Path, REFERENCE_TOPICS[ReferenceKind.PATH], self._on_path, LATCHED)
         self.create_subscription(PoseStamped, REFERENCE_TOPICS[ReferenceKind.GOAL], self._on_goal, LATCHED)
+        self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initial_pose, 10)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=self._wall)
@@ -398,6 +459,8 @@ class ControllerNode(Node):
         trajectory, reason = msg_to_trajectory(msg)
         if trajectory is None:
             return self._drop_reference(ReferenceKind.TRAJECTORY, reason)
+        if self._outside_workspace(ReferenceKind.TRAJECTORY, trajectory):
+            return
         self._trajectory_end_s = (trajectory.start_time_ns + int(trajectory.times_ns[-1])) * 1e-9
         self._set_reference(ReferenceKind.TRAJECTORY, trajectory, f"{len(trajectory.times_ns)} samples")
 
@@ -405,16 +468,27 @@ class ControllerNode(Node):
         path, reason = msg_to_path(msg)
         if path is None:
             return self._drop_reference(ReferenceKind.PATH, reason)
+        if self._outside_workspace(ReferenceKind.PATH, path):
+            return
         self._set_reference(ReferenceKind.PATH, path, f"{len(msg.poses)} points")
 
     def _on_goal(self, msg: PoseStamped) -> None:
         goal, reason = msg_to_goal(msg)
         if goal is None:
             return self._drop_reference(ReferenceKind.GOAL, reason)
+        if self._outside_workspace(ReferenceKind.GOAL, goal):
+            return
         self._set_reference(ReferenceKind.GOAL, goal, f"({goal.x:g}, {goal.y:g}, {goal.theta:g})")
 
-    def _drop_reference(self, kind: ReferenceKind, reason: str) -> None:
-        self.dropped[f"{kind.value}"] += 1
+    def _outside_workspace(self, kind: ReferenceKind, reference: Any) -> bool:
+        """Drop (count as ``dropped_<kind>_workspace_bound``) a reference leaving the workspace."""
+        reason = reference_points_problem(self.bounds, reference)
+        if reason:
+            self._drop_reference(kind, reason, key=f"{kind.value}_{WORKSPACE_BOUND}")
+        return bool(reason)
+
+    def _drop_reference(self, kind: ReferenceKind, reason: str, key: str = "") -> None:
+        self.dropped[key or kind.value] += 1
         self.last_drop_reason = f"{REFERENCE_TOPICS[kind]}: {reason}"
         self.get_logger().warning(f"dropped {REFERENCE_TOPICS[kind]}: {reason}")
 
@@ -427,6 +501,28 @@ class ControllerNode(Node):
             held, self._held = self._held, None
             if held is not None and held[0] != self._last_stamp:
                 self._publish(self._answer(*held, allow_hold=False))
+
+    def _on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
+        """The car was teleported (the simulator resets it on the same message): reset the strategy,
+        so its internal state (compensators, sampled gains) starts afresh from the new pose, and
+        answer the next state anew (not with the command cached for the old pose). A pose the
+        simulator refuses (non-finite, outside the workspace) is refused here too."""
+        p = msg.pose.pose
+        q = p.orientation
+        values = (p.position.x, p.position.y, q.x, q.y, q.z, q.w)
+        if not all(math.isfinite(v) for v in values) or q.x == q.y == q.z == q.w == 0.0:
+            problem = "malformed"
+        else:
+            problem = pose_problem(self.bounds, p.position.x, p.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
+        if problem:
+            self.dropped[f"initialpose_{problem}"] += 1
+            self.last_drop_reason = f"initialpose: {problem} (x={p.position.x:g}, y={p.position.y:g})"
+            return
+        self.strategy.reset()
+        self._last_stamp = None
+        self.counts["initialpose_resets"] += 1
+        self.get_logger().info(f"initialpose: strategy {self.strategy.name} reset "
+                               f"(x={p.position.x:.3f}, y={p.position.y:.3f})")
 
     # -- states -----------------------------------------------------------------------------------
     def _on_odom(self, data: bytes) -> None:
@@ -498,7 +594,15 @@ class ControllerNode(Node):
             if state is None:
                 self.dropped["state"] += 1
                 self.last_drop_reason = f"state at {stamp} ns: {reason}"
+                self.strategy.reset()
                 return self._zero(stamp, "bad_state")
+            problem = state_problem(self.bounds, *state)
+            if problem:   # beyond the physical bounds: never handed to the law, which starts afresh
+                self.dropped[f"state_{problem}"] += 1
+                self.last_drop_reason = (f"state at {stamp} ns: {problem} (x={state[0]:g}, y={state[1]:g}, "
+                                         f"phi={state[3]:g})")
+                self.strategy.reset()
+                return self._zero(stamp, "refused_state")
             if self._last_stamp is not None and stamp < self._last_stamp:
                 self.counts["stamp_regressions"] += 1
                 self.strategy.reset()
@@ -517,15 +621,18 @@ class ControllerNode(Node):
             if kind is ReferenceKind.TRAJECTORY and t > self._trajectory_end_s + self.values["reference_timeout"]:
                 return self._zero(stamp, "reference_stale")
             self.counts["strategy_calls"] += 1
-            out = strategy.safe_command(t, state, reference)
+            out = strategy.safe_command(t, state, reference, self.bounds)
             v1, v2 = out.drive_velocity, out.steering_rate
             if not (math.isfinite(v1) and math.isfinite(v2)):   # safe_command guarantees it; belt and braces
                 return self._zero(stamp, "non_finite_command")
             self._last_output = out
             self.zero_now = ""
             if out.guard:
-                self.guard_counts[out.guard] += 1
+                for g in out.guard.split():
+                    self.guard_counts[g] += 1
                 self.last_guard = out.guard
+            if out.saturated:
+                self._count_saturation(stamp, out)
             cmd = self._cmd_wire.encode(stamp, (), (v1, v2))
             self._last_stamp, self._last_cmd = stamp, cmd
             return cmd
@@ -533,6 +640,17 @@ class ControllerNode(Node):
             self.counts["strategy_errors"] += 1
             self.last_error = f"{type(exc).__name__}: {exc}"
             return self._zero(stamp, "strategy_error")
+
+    def _count_saturation(self, stamp: int, out: Any) -> None:
+        first = not self.saturations
+        self.counts["saturated_commands"] += 1
+        for what in out.saturated.split():
+            self.saturations[what] += 1
+        self.last_saturation = (f"t={stamp * 1e-9:.6f} s: {out.saturated} -> v1={out.drive_velocity:g} m/s, "
+                                f"v2={out.steering_rate:g} rad/s")
+        if first:
+            self.get_logger().warning(f"command saturated at the bounds ({self.last_saturation}); counted on "
+                                      f"/diagnostics as saturated_<bound>")
 
     # -- timers -----------------------------------------------------------------------------------
     def _housekeeping(self) -> None:
@@ -600,11 +718,17 @@ class ControllerNode(Node):
                 "last_error": self.last_error,
                 "guards": str(sum(self.guard_counts.values())),
                 "last_guard": self.last_guard,
+                "saturated_commands": str(self.counts["saturated_commands"]),
+                "last_saturation": self.last_saturation,
+                "initialpose_resets": str(self.counts["initialpose_resets"]),
+                "bounds": (f"|v1| <= {self.bounds.max_speed:g} m/s, |v2| <= {self.bounds.max_steering_rate:g} rad/s, "
+                           f"|phi| <= {self.bounds.max_steering_angle:g} rad, |x|, |y| <= {self.bounds.workspace:g} m"),
                 "unavailable_strategies": ", ".join(self.unavailable),
             }
             kv.update({f"zero_{k}": str(v) for k, v in sorted(self.zero_reasons.items())})
             kv.update({f"dropped_{k}": str(v) for k, v in sorted(self.dropped.items())})
             kv.update({f"guard_{k}": str(v) for k, v in sorted(self.guard_counts.items())})
+            kv.update({f"saturated_{k}": str(v) for k, v in sorted(self.saturations.items())})
             if self._last_output is not None:
                 kv["v1"] = f"{self._last_output.drive_velocity:.9g}"
                 kv["v2"] = f"{self._last_output.steering_rate:.9g}"

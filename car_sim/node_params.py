@@ -95,3 +95,32 @@ def refuse_read_only(table: Sequence[Param]) -> Callable:
         return SetParametersResult(successful=True)
 
     return callback
+
+
+_BOUND_DOCS = {
+    "max_speed": "Input guard: largest |v1| (drive velocity) of a command, m/s.",
+    "max_steering_rate": "Input guard: largest |v2| (steering rate) of a command, rad/s.",
+    "max_steering_angle": "Input guard: largest |phi| (steering angle) of a state or set-point, rad.",
+    "workspace": "Input guard: largest |x|, |y| of a state, pose or reference point, m.",
+}
+
+
+def bound_params(read_only: bool = True) -> list[Param]:
+    """The input guard's physical bounds (:class:`car_common.bounds.Bounds`) as node parameters of
+    the same names, defaults and valid ranges."""
+    import dataclasses
+
+    from car_common.bounds import BOUND_RANGES, DEFAULT_BOUNDS, bound_ok
+
+    return [Param(f.name, float(getattr(DEFAULT_BOUNDS, f.name)), _BOUND_DOCS[f.name], BOUND_RANGES[f.name][0],
+                  (lambda name: lambda x: bound_ok(name, x))(f.name), read_only=read_only)
+            for f in dataclasses.fields(DEFAULT_BOUNDS)]
+
+
+def bounds_from(values: dict[str, Any]) -> Any:
+    """The :class:`car_common.bounds.Bounds` of validated parameter values."""
+    import dataclasses
+
+    from car_common.bounds import Bounds
+
+    return Bounds(**{f.name: float(values[f.name]) for f in dataclasses.fields(Bounds)})

@@ -12,6 +12,17 @@ Modes (design.md, "Time and stepping"):
 - ``realtime``: a wall-clock timer steps every ``control_period / real_time_factor`` seconds
   with the latest command; a command older than ``cmd_timeout`` (sim time) stops the car.
 
+Input guard (design.md, "Time and stepping"; bounds of :mod:`car_common.bounds` as the parameters
+``max_speed``, ``max_steering_rate``, ``max_steering_angle``, ``workspace``): a ``drive_cmd`` or
+``cmd_vel`` beyond them (non-finite, |v1| > max_speed, |v2| > max_steering_rate, a steering-angle
+set-point, or the one a yaw rate asks for, beyond max_steering_angle) is dropped, counted by reason
+(``dropped_<reason>`` on ``/diagnostics``) and never integrated; an ``initialpose`` that is
+non-finite (``dropped_malformed_initialpose``) or outside the workspace
+(``dropped_initialpose_workspace_bound``) is refused. The published state never leaves the
+bounds: |phi| is held at max_steering_angle, a set-point is approached at max_steering_rate at
+most, and at the workspace edge the car stops where it is (the step that would leave it is not
+taken; ``guard_workspace_bound`` counts them). ``initial_state`` must lie within the bounds.
+
 With ``duration`` > 0 the node exits (code 0) once the state at ``duration`` has been published
 (and, in lockstep, answered). Invalid parameters are refused at start-up with a message naming
 the parameter and its valid range (exit code 2).
@@ -38,13 +49,15 @@ from car_sim.fast_wait import SubscriptionPoller
 from car_sim.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_sim.models import MODELS
 from car_sim.node_main import create_node, freeze_heap
-from car_sim.node_params import Param, declare, finite_list, non_negative, one_of, positive, refuse_read_only
+from car_common.bounds import pose_problem
+from car_sim.node_params import (Param, bound_params, bounds_from, declare, finite_list, non_negative, one_of, positive,
+                                 refuse_read_only)
 from car_sim.ros_messages import (NON_FINITE, REAR_WHEEL, STEERING, STREAM_QOS, ns_to_time, parse_drive_fields,
                                   time_to_ns)
 from car_sim.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder, decode_joint_state
 from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore
 from car_sim.vehicle import (ActuatorOptions, DriveCommand, steering_for_yaw_rate, NoiseOptions, Vehicle, VehicleConfig,
-                             REALISTIC_ACTUATORS, REALISTIC_NOISE)
+                             REALISTIC_ACTUATORS, REALISTIC_NOISE, initial_state_problem)
 
 INF = math.inf
 #: Realtime: the last part of each period is waited by spinning on the clock, not sleeping (s).
@@ -96,6 +109,7 @@ PARAMETERS = [
     Param("noise_seed", 1, "Seed of the odometry noise.", "an integer", lambda x: isinstance(x, int)),
     Param("odom_frame", "odom", "Frame of the odometry pose.", "non-empty", lambda x: bool(x)),
     Param("base_frame", "base_link", "Child frame of the odometry.", "non-empty", lambda x: bool(x)),
+    *bound_params(),
 ]
 
 
@@ -135,9 +149,13 @@ class SimulatorNode(Node):
         self.p = declare(self, PARAMETERS)
         self.add_on_set_parameters_callback(refuse_read_only(PARAMETERS))
         config = vehicle_config(self.p)
-        self.core = SimulatorCore(Vehicle(config, tuple(self.p["initial_state"])),
+        self.bounds = bounds_from(self.p)
+        problem = initial_state_problem(self.bounds, self.p["initial_state"])
+        if problem:
+            raise ValueError(problem.replace("initial_state", "parameter 'initial_state'", 1))
+        self.core = SimulatorCore(Vehicle(config, tuple(self.p["initial_state"]), self.bounds),
                                   int(round(self.p["control_period"] * 1e9)), self.p["mode"],
-                                  int(round(self.p["cmd_timeout"] * 1e9)))
+                                  int(round(self.p["cmd_timeout"] * 1e9)), self.bounds)
         self.end_ns = int(round(self.p["duration"] * 1e9))
         self.wheel_rate_per_speed = 1.0 / config.wheel_radius
         self.finished = False
@@ -285,7 +303,14 @@ class SimulatorNode(Node):
         if not all(math.isfinite(v) for v in values) or (q.x == q.y == q.z == q.w == 0.0):
             self.core.drop("malformed_initialpose")
             return
-        self.core.reset((p.position.x, p.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w), 0.0))
+        theta = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+        problem = pose_problem(self.bounds, p.position.x, p.position.y, theta)
+        if problem:
+            self.core.drop(f"initialpose_{problem}")
+            self.get_logger().warning(f"initialpose refused ({problem}): x={p.position.x:g} y={p.position.y:g}, "
+                                      f"workspace |x|, |y| <= {self.bounds.workspace:g} m")
+            return
+        self.core.reset((p.position.x, p.position.y, theta, 0.0))
         self.get_logger().info(f"initialpose: reset to x={p.position.x:.3f} y={p.position.y:.3f}")
         self.publish_state()
 

@@ -7,6 +7,10 @@ nanoseconds, ``time_ns = k * period_ns``, so stamps compare exactly across proce
   t_k+1 (deterministic).
 - ``realtime``: a wall-clock timer advances one period per tick with the latest command
   (zero-order hold); a command older than ``cmd_timeout`` stops the car (v1 = 0, steering held).
+
+Input guard: a command beyond the physical bounds (:mod:`car_common.bounds`: non-finite, speed,
+steering rate, steering-angle set-point) is dropped and counted by reason (``dropped[reason]``),
+never integrated.
 """
 from __future__ import annotations
 
@@ -14,6 +18,7 @@ import math
 from collections import Counter
 from dataclasses import dataclass
 
+from car_common.bounds import DEFAULT_BOUNDS, Bounds, command_problem
 from car_sim.vehicle import STOP, DriveCommand, Measurement, Vehicle
 
 LOCKSTEP = "lockstep"
@@ -30,12 +35,14 @@ class WatchdogState:
 class SimulatorCore:
     """Steps a :class:`Vehicle` under the lockstep or realtime protocol."""
 
-    def __init__(self, vehicle: Vehicle, period_ns: int, mode: str = LOCKSTEP, cmd_timeout_ns: int = 500_000_000):
+    def __init__(self, vehicle: Vehicle, period_ns: int, mode: str = LOCKSTEP, cmd_timeout_ns: int = 500_000_000,
+                 bounds: Bounds = DEFAULT_BOUNDS):
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         if period_ns <= 0:
             raise ValueError(f"control_period must be > 0 s, got {period_ns * 1e-9!r}")
         self.vehicle = vehicle
+        self.bounds = bounds
         self.period_ns = int(period_ns)
         self.period = self.period_ns * 1e-9
         self.mode = mode

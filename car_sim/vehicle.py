@@ -10,6 +10,7 @@ import random
 from collections import Counter, deque
 from dataclasses import dataclass, field, replace
 
+from car_common.bounds import DEFAULT_BOUNDS, STEERING_ANGLE_BOUND, WORKSPACE_BOUND, Bounds, state_problem
 from car_sim.integrate import State, integrate, rk4_step
 from car_sim.models import get_model
 
@@ -128,20 +129,42 @@ class Measurement:
     rear_wheel_angle: float  # rad
 
 
+def initial_state_problem(bounds: Bounds, state) -> str:
+    """'' when ``state`` [x, y, theta, phi] is within ``bounds``, else the refusal (naming the range)."""
+    if state_problem(bounds, *state):
+        return (f"initial_state must be [x, y, theta, phi] with |x|, |y| <= {bounds.workspace:g} m (workspace) and "
+                f"|phi| <= {bounds.max_steering_angle:g} rad (max_steering_angle), got {list(state)!r}")
+    return ""
+
+
 class Vehicle:
     """A car that integrates held commands over control periods (zero-order hold).
 
     ``step(command, period)`` applies the actuator chain (delay, speed/rate/angle limits, steering
     lag) and integrates the model with RK4 substeps (or the exact arc when the steering is still).
+
+    The physical ``bounds`` (:mod:`car_common.bounds`) hold for the state at all times: |phi| never
+    exceeds ``max_steering_angle`` (guard ``steering_angle_bound`` when that bound, not the model's
+    own singularity, acted), the applied steering rate never exceeds ``max_steering_rate`` (a
+    steering-angle set-point is approached at that rate at most), and at the workspace edge the car
+    stops: a step that would leave ``|x|, |y| <= workspace`` is not taken, the car stays where it
+    was with v1 = v2 = 0 (guard ``workspace_bound``). With the default bounds none of this acts in
+    the chapter's scenarios.
     """
 
-    def __init__(self, config: VehicleConfig, initial_state: State):
+    def __init__(self, config: VehicleConfig, initial_state: State, bounds: Bounds = DEFAULT_BOUNDS):
         config.validate()
         if len(initial_state) != 4 or not all(math.isfinite(v) for v in initial_state):
             raise ValueError(f"initial_state must be 4 finite numbers [x, y, theta, phi], got {initial_state!r}")
+        problem = initial_state_problem(bounds, initial_state)
+        if problem:
+            raise ValueError(problem)
         self.config = config
+        self.bounds = bounds
         self._f = get_model(config.model)
-        self._angle_limit = min(config.actuators.steering_angle_limit, PHYSICAL_STEERING_LIMIT)
+        self._angle_limit = min(config.actuators.steering_angle_limit, PHYSICAL_STEERING_LIMIT,
+                                bounds.max_steering_angle)
+        self._rate_limit = min(config.actuators.steering_rate_limit, bounds.max_steering_rate)
         self.guards: Counter[str] = Counter()  # singularity guards that acted, by name
         self.reset(initial_state)
 
@@ -179,7 +202,7 @@ class Vehicle:
             rate = (command.steering_angle - phi) / period
         else:
             rate = command.steering_rate
-        return max(-act.steering_rate_limit, min(act.steering_rate_limit, rate))
+        return max(-self._rate_limit, min(self._rate_limit, rate))
 
     def step(self, command: DriveCommand, period: float) -> State:
         """Advance by ``period`` (s) under ``command``; returns the new state."""
@@ -207,10 +230,19 @@ class Vehicle:
         if abs(q[3]) > lim:
             if lim == PHYSICAL_STEERING_LIMIT:
                 self.guards["steering_singularity"] += 1
+            elif lim == self.bounds.max_steering_angle:
+                self.guards[STEERING_ANGLE_BOUND] += 1
             q = (q[0], q[1], q[2], math.copysign(lim, q[3]))
         if not all(math.isfinite(v) for v in q):
             # A finite command can still overflow (an absurd speed): never let it into the state.
             self.guards["non_finite_state"] += 1
+            self.applied = STOP
+            self.applied_steering_rate = 0.0
+            return self.state
+        workspace = self.bounds.workspace
+        if abs(q[0]) > workspace or abs(q[1]) > workspace:
+            # The workspace edge: the car stops where it was (never a state outside the bounds).
+            self.guards[WORKSPACE_BOUND] += 1
             self.applied = STOP
             self.applied_steering_rate = 0.0
             return self.state

@@ -6,8 +6,16 @@ diagnostics. Gains are declared as a dataclass whose field defaults are the chap
 :func:`gain` and :func:`choice` attach the documentation and the valid range used to validate them
 (and, in the controller node, to declare ROS parameters ``<strategy>.<gain>``).
 
-Callers should use :meth:`Strategy.safe_command`, which guarantees a finite command: if the law
-produces a non-finite value the output is a stop (v1 = 0, v2 = 0) and the guard is reported.
+Callers should use :meth:`Strategy.safe_command` (the controller node and the headless runner both
+do, so they stay bit-equal). It is the input guard of every law (design.md, "Time and stepping"),
+with the physical bounds of :mod:`car_common.bounds`:
+
+- a state beyond the bounds (non-finite, outside the workspace, |phi| too large) is refused: the
+  law is not called, the output is a stop (v1 = 0, v2 = 0) with ``refused`` naming the reason, and
+  the strategy is reset, so the next state is answered exactly as a fresh strategy would;
+- a non-finite command becomes a stop, reported as guard ``non_finite_command``;
+- a command beyond the speed or steering-rate bound is clipped to it (saturated), reported in
+  ``saturated`` and as guard ``saturated_<bound>``.
 """
 from __future__ import annotations
 
@@ -17,6 +25,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Mapping, Sequence
 
+from car_common.bounds import DEFAULT_BOUNDS, Bounds, saturate_command, state_problem
 from car_control.reference_types import ReferenceKind
 
 State = tuple[float, float, float, float]  # x (m), y (m), theta (rad), phi (rad)
@@ -117,7 +126,9 @@ class StrategyOutput:
     drive_velocity: float  # v1, m/s
     steering_rate: float   # v2, rad/s
     diagnostics: dict[str, float | str] = field(default_factory=dict)
-    guard: str = ""        # non-empty when a singularity guard changed the command
+    guard: str = ""        # non-empty when a guard changed the command (space-separated names)
+    refused: str = ""      # reason key (car_common.bounds) when the state was refused; the output is a stop
+    saturated: str = ""    # the bounds that clipped the command (space-separated reason keys)
 
 
 class Strategy(ABC):
@@ -148,11 +159,27 @@ class Strategy(ABC):
     def command(self, t: float, state: State, reference: Any) -> StrategyOutput:
         """The command at sim time ``t`` (s) for measured ``state`` and ``reference``."""
 
-    def safe_command(self, t: float, state: State, reference: Any) -> StrategyOutput:
-        """:meth:`command`, guaranteed finite: a non-finite result becomes a stop, reported."""
+    def safe_command(self, t: float, state: State, reference: Any,
+                     bounds: Bounds = DEFAULT_BOUNDS) -> StrategyOutput:
+        """:meth:`command` behind the input guard: always finite and within ``bounds``.
+
+        A state beyond ``bounds`` is refused (no call of the law, a stop, ``refused`` set, the
+        strategy reset); a non-finite command becomes a stop; a command beyond the speed or
+        steering-rate bound is saturated (clipped), reported in ``saturated`` and ``guard``.
+        """
+        problem = state_problem(bounds, *state)
+        if problem:
+            self.reset()
+            return StrategyOutput(0.0, 0.0, {}, refused=problem)
         out = self.command(t, state, reference)
-        if not (math.isfinite(out.drive_velocity) and math.isfinite(out.steering_rate)):
+        v1, v2 = out.drive_velocity, out.steering_rate
+        if not (math.isfinite(v1) and math.isfinite(v2)):
             diagnostics = {k: v for k, v in out.diagnostics.items()
                            if isinstance(v, str) or math.isfinite(v)}
             return StrategyOutput(0.0, 0.0, diagnostics, guard=(out.guard + " " if out.guard else "") + "non_finite_command")
+        if abs(v1) > bounds.max_speed or abs(v2) > bounds.max_steering_rate:
+            v1, v2, what = saturate_command(bounds, v1, v2)
+            tokens = " ".join(f"saturated_{w}" for w in what.split())
+            return StrategyOutput(v1, v2, out.diagnostics, guard=(out.guard + " " if out.guard else "") + tokens,
+                                  saturated=what)
         return out
