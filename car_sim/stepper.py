@@ -65,10 +65,13 @@ class SimulatorCore:
         """Offer a command stamped ``stamp_ns``; returns True when it was accepted.
 
         In lockstep only a command answering the current state (``stamp_ns == time_ns``) is
-        accepted, once; in realtime any finite command is accepted as the latest.
+        accepted, once; in realtime any command within the bounds is accepted as the latest. A
+        command beyond the bounds is dropped, counted under its reason (``non_finite``,
+        ``speed_bound``, ``steering_rate_bound``, ``steering_angle_bound``), never integrated.
         """
-        if not command.is_finite():
-            self.drop("non_finite")
+        problem = command_problem(self.bounds, command.drive_velocity, command.steering_rate, command.steering_angle)
+        if problem:
+            self.drop(problem)
             return False
         if self.mode == LOCKSTEP:
             if stamp_ns != self.time_ns:
