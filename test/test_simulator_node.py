@@ -150,6 +150,12 @@ def test_non_finite_and_malformed_commands_are_dropped_and_counted(processes, ro
     (["-p", "initial_state:=[0.0, 1.0]"], "initial_state"),
     (["-p", "control_period:=0.0"], "control_period"),
     (["-p", "model:=tank"], "model"),
+    (["-p", "max_speed:=0.0"], "max_speed"),
+    (["-p", "max_steering_rate:=1e9"], "max_steering_rate"),
+    (["-p", "max_steering_angle:=1.6"], "max_steering_angle"),
+    (["-p", "workspace:=-1.0"], "workspace"),
+    (["-p", "initial_state:=[1e300, 0.0, 0.0, 0.0]"], "initial_state"),
+    (["-p", "workspace:=10.0", "-p", "initial_state:=[0.0, 10.5, 0.0, 0.0]"], "initial_state"),
 ])
 def test_invalid_parameters_are_refused_naming_the_parameter(ros_env, args, name):
     proc = subprocess.run(node_command("simulator", args), env=ros_env, capture_output=True, text=True, timeout=30)
@@ -182,3 +188,37 @@ def test_cmd_vel_yaw_rate_becomes_a_steering_set_point(processes, ros_client):
 
     ros_client.node.create_timer(0.02, send)
     assert ros_client.spin_until(lambda: len(yaw_rates) > 20 and abs(yaw_rates[-1] - 0.5) < 1e-9, 30.0), yaw_rates[-5:]
+
+
+def test_commands_and_poses_beyond_the_bounds_are_dropped_by_reason(processes, ros_client):
+    """Finding 2: drive_cmd velocity [1e300, 0] moved the car to x = 2e300 m and initialpose
+    x = 1e300 was accepted; now each is dropped, counted as dropped_<reason>, never integrated."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
+
+    processes.start_node("simulator", ["-p", "mode:=lockstep", "-p", "control_period:=0.01",
+                                       "-p", "republish_period:=0.1", "-p", "max_steering_rate:=20.0"])
+    log = OdomLog(ros_client)
+    diag = Diagnostics(ros_client)
+    drive = ros_client.node.create_publisher(JointState, "drive_cmd", RELIABLE)
+    twist = ros_client.node.create_publisher(TwistStamped, "cmd_vel", RELIABLE)
+    pose = ros_client.node.create_publisher(PoseWithCovarianceStamped, "initialpose", RELIABLE)
+    assert ros_client.spin_until(lambda: 0 in log.poses and all(
+        p.get_subscription_count() > 0 for p in (drive, twist, pose)), 20.0)
+    for v1, v2, angle in ((1e300, 0.0, None), (-50.5, 0.0, None), (1.0, 1e300, None), (1.0, -20.5, None),
+                          (1.0, 0.0, 1.5708)):
+        drive.publish(make_drive_cmd(0, v1, v2, angle))
+    for v1, yaw_rate in ((1e300, 0.0), (1.0, 1e300)):   # the speed, and a steering angle of pi/2
+        m = TwistStamped()
+        m.twist.linear.x, m.twist.angular.z = v1, yaw_rate
+        twist.publish(m)
+    far = PoseWithCovarianceStamped()
+    far.pose.pose.position.x, far.pose.pose.orientation.w = 1e300, 1.0
+    pose.publish(far)
+    expected = {"dropped_speed_bound": "3", "dropped_steering_rate_bound": "2", "dropped_steering_angle_bound": "2",
+                "dropped_initialpose_workspace_bound": "1"}
+    assert ros_client.spin_until(lambda: all(diag.last.get(k) == v for k, v in expected.items()), 10.0), diag.last
+    assert diag.last["dropped_commands"] == "8" and diag.last["accepted_commands"] == "0"
+    assert log.order == [0] and log.poses[0] == (0.0, 0.0, 0.0)   # nothing reached the wheels
+    drive.publish(make_drive_cmd(0, 50.0, -20.0))                   # at the bounds: accepted
+    assert ros_client.spin_until(lambda: 10_000_000 in log.poses, 10.0)
+    assert log.poses[10_000_000][0] == pytest.approx(0.5, abs=1e-3)
