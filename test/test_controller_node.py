@@ -408,3 +408,77 @@ def test_bad_strategy_at_start_up_exits_with_known_names(processes, tmp_path):
     assert "unknown strategy 'nope'" in log and "approximate_linearization" in log
     log = (tmp_path / "logs" / "bad_gain.log").read_text()
     assert "approximate_linearization.lambda1" in log and "> 0" in log
+
+
+DFL_GAINS = {"form": "car", "k_a": 15.0, "k_v": 75.0, "k_p": 125.0, "xi_init": "reference", "xi1_threshold": 0.05}
+
+
+def test_input_guard_states_references_initialpose_and_saturation(client, processes):
+    """Finding 2: one odom at x = 1e300 made dynamic_feedback_linearization answer v2 = 1.2e302 and
+    poisoned its compensator. Now: refused, zero command, the law reset (the next answer is a fresh
+    law's); references outside the workspace dropped; initialpose resets the law; commands beyond
+    the bounds saturated exactly as the headless runner does, and reported."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    from car_common.bounds import Bounds
+
+    rig = Rig(client)
+    pose_pub = client.create_publisher(PoseWithCovarianceStamped, "initialpose", 10)
+    bounds = Bounds(max_speed=0.3)
+    try:
+        processes.start_node("controller", controller_arguments("dynamic_feedback_linearization", DFL_GAINS,
+                                                                wheelbase=0.1, use_sim_time=False)
+                             + ["-p", "max_speed:=0.3"])
+        rig.wait_connected()
+        reference = build_reference("trajectory", "eight", {"size": 1.0, "angular_frequency": 0.5}, 0.0, "forward",
+                                    wheelbase=0.1, sample_period=0.001, duration=3.0)
+        rig.traj_pub.publish(trajectory_to_msg(reference))
+        rig.wait_diag(lambda d: d["reference"] == "ok", START_TIMEOUT)
+        headless = make_strategy("dynamic_feedback_linearization", 0.1, DFL_GAINS)
+
+        def step(k: int, state, law=None) -> tuple[tuple[float, float], tuple[float, float]]:
+            stamp = k * 1_000_000
+            rig.send_state(stamp, *state)
+            ros = command_values(rig.wait_answer(stamp))
+            seen = (state[0], state[1], through_quaternion(state[2]), state[3])
+            out = (law or headless).safe_command(stamp * 1e-9, seen, reference, bounds)
+            return ros, (out.drive_velocity, out.steering_rate)
+
+        for k in range(1, 4):
+            ros, expected = step(k, (-0.2 + 0.001 * k, -0.2, 0.0, 0.0))
+            assert ros == expected
+        assert ros[0] == 0.3   # saturated at max_speed
+        d = rig.wait_diag(lambda d: int(d.get("saturated_speed_bound", "0")) >= 3)
+        assert int(d["saturated_commands"]) >= 3 and "speed_bound" in d["last_saturation"]
+
+        rig.send_state(4_000_000, x=1e300)   # beyond the workspace: refused, zero command
+        assert command_values(rig.wait_answer(4_000_000)) == (0.0, 0.0)
+        d = rig.wait_diag(lambda d: d.get("dropped_state_workspace_bound") == "1")
+        assert d["zero_refused_state"] == "1" and "workspace_bound" in d["last_drop_reason"]
+        ros, fresh = step(5, (-0.19, -0.2, 0.0, 0.0), make_strategy("dynamic_feedback_linearization", 0.1, DFL_GAINS))
+        assert ros == fresh                  # the law starts afresh: not poisoned
+        headless = make_strategy("dynamic_feedback_linearization", 0.1, DFL_GAINS)
+        headless.safe_command(5e-3, (-0.19, -0.2, through_quaternion(0.0), 0.0), reference, bounds)
+
+        far = trajectory_to_msg(reference)
+        far.points[7].transforms[0].translation.x = 2000.0
+        rig.traj_pub.publish(far)            # outside the workspace: dropped, the previous one kept
+        d = rig.wait_diag(lambda d: d.get("dropped_trajectory_workspace_bound") == "1")
+        assert "outside the workspace" in d["last_drop_reason"]
+        ros, expected = step(6, (-0.18, -0.2, 0.0, 0.01))
+        assert ros == expected
+
+        pose = PoseWithCovarianceStamped()
+        pose.pose.pose.position.x, pose.pose.pose.orientation.w = 1e300, 1.0
+        pose_pub.publish(pose)               # refused, as the simulator refuses it
+        rig.wait_diag(lambda d: d.get("dropped_initialpose_workspace_bound") == "1")
+        pose.pose.pose.position.x = 0.4
+        pose_pub.publish(pose)               # the car was teleported: the law starts afresh
+        rig.wait_diag(lambda d: d.get("initialpose_resets") == "1")
+        ros, fresh = step(7, (0.4, 0.0, 0.0, 0.0), make_strategy("dynamic_feedback_linearization", 0.1, DFL_GAINS))
+        assert ros == fresh
+        assert all(abs(v1) <= 0.3 and abs(v2) <= 100.0 for v1, v2 in map(command_values, rig.commands))
+        processes.check_alive()
+    finally:
+        client.destroy_publisher(pose_pub)
+        rig.close()
