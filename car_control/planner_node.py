@@ -27,7 +27,8 @@ sample_period       ``0.001``              s, in [1e-6, 1]: trajectory sample sp
                                            controller samples this table; default = the control
                                            period). At most 1,000,000 samples.
 direction           ``forward``            forward | backward (the sign of v in (21))
-goal                ``[0.0, 0.0, 0.0]``    [x m, y m, theta rad], finite (goal)
+goal                ``[0.0, 0.0, 0.0]``    [x m, y m, theta rad], finite, within the workspace
+                                           (|x|, |y| <= 1000 m, car_common.bounds) (goal)
 wheelbase           ``1.0``                m, > 0
 ==================  =====================  =====================================================
 
@@ -72,6 +73,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_control import reference_builder
+from car_common.bounds import DEFAULT_BOUNDS, pose_problem
 from car_control.reference_messages import goal_to_msg, path_to_msg, trajectory_to_msg
 from car_sim.node_main import create_node
 from car_sim.node_params import Param, check_value, coerce, finite_list, one_of, positive
@@ -129,6 +131,10 @@ def _curve_params_ok(x: Any) -> bool:
     return True
 
 
+def _goal_ok(x: Any) -> bool:
+    return finite_list(3)(x) and not pose_problem(DEFAULT_BOUNDS, *x)
+
+
 def parameter_table() -> list[Param]:
     curves = ", ".join(_curve_names())
     return [
@@ -146,8 +152,9 @@ def parameter_table() -> list[Param]:
               "in [1e-6, 1] s", _sample_period_ok, read_only=False),
         Param("direction", "forward", "Direction of motion along the curve (sign of v in (21)).",
               "one of " + ", ".join(DIRECTIONS), one_of(*DIRECTIONS), read_only=False),
-        Param("goal", [0.0, 0.0, 0.0], "Goal pose [x m, y m, theta rad] (goal).", "3 finite numbers",
-              finite_list(3), read_only=False),
+        Param("goal", [0.0, 0.0, 0.0], "Goal pose [x m, y m, theta rad] (goal).",
+              f"3 finite numbers, |x|, |y| <= {DEFAULT_BOUNDS.workspace:g} m (the workspace)", _goal_ok,
+              read_only=False),
         Param("wheelbase", 1.0, "Wheelbase l of the car, m.", "finite, > 0 m", positive, read_only=False),
     ]
 
