@@ -341,6 +341,7 @@ class ControllerNode(Node):
         self._held: tuple[int, OdomPose, JointStateFields] | None = None     # lockstep, waiting for a reference
         self._missing_since: float | None = None                       # wall time
         self._last_output = None
+        self._first_state_ns: int | None = None   # stamp of the first state answered (late join)
         self.references: dict[ReferenceKind, Any] = {k: None for k in ReferenceKind}
         self._trajectory_end_s = math.inf
         self.counts: Counter[str] = Counter()   # states, commands, resent, strategy_calls, ...
@@ -588,6 +589,10 @@ class ControllerNode(Node):
 
     def _answer(self, stamp: int, odom: OdomPose, js: JointStateFields, allow_hold: bool) -> bytes | None:
         """The command answering the state at ``stamp`` (cached), or None while it is held."""
+        if self._first_state_ns is None:
+            self._first_state_ns = stamp
+            self.get_logger().info(f"first state at sim t={stamp * 1e-9:.6f} s: tracking the reference at the "
+                                   f"current sim time (see 'Late join and restart')")
         try:
             state, reason = state_from_fields(odom.x, odom.y, odom.qx, odom.qy, odom.qz, odom.qw,
                                               js.name, js.position)
@@ -721,6 +726,7 @@ class ControllerNode(Node):
                 "saturated_commands": str(self.counts["saturated_commands"]),
                 "last_saturation": self.last_saturation,
                 "initialpose_resets": str(self.counts["initialpose_resets"]),
+                "first_state_time": "" if self._first_state_ns is None else f"{self._first_state_ns * 1e-9:.9f}",
                 "bounds": (f"|v1| <= {self.bounds.max_speed:g} m/s, |v2| <= {self.bounds.max_steering_rate:g} rad/s, "
                            f"|phi| <= {self.bounds.max_steering_angle:g} rad, |x|, |y| <= {self.bounds.workspace:g} m"),
                 "unavailable_strategies": ", ".join(self.unavailable),
