@@ -29,6 +29,7 @@ from car_sim.frames import quaternion_to_yaw, through_quaternion
 from car_sim.ros_messages import STREAM_QOS, make_drive_cmd, parse_drive_cmd, time_to_ns
 from car_sim.vehicle import DriveCommand, Vehicle
 from car_tools.ros_run import controller_args, planner_args, simulator_args
+from car_tools.processes import wait_until
 from car_tools.scenario import load_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -103,6 +104,16 @@ def first_state_wall(log_text: str) -> float | None:
     return float(match.group(1)) if match else None
 
 
+def wait_finished(processes, scenario) -> None:
+    """The simulator ran the whole scenario and exited 0 (read from its process and log, not from
+    /clock: this test's client may lag behind the loop and miss the last messages)."""
+    sim = next(p for n, p, _ in processes.procs if n == "simulator")
+    assert wait_until(lambda: sim.poll() is not None, TIMEOUT), "the run did not reach its end"
+    assert sim.returncode == 0
+    log = (processes.log_dir / "simulator.log").read_text()
+    assert f"finished at t={scenario.duration:.6f} s" in log, log[-500:]
+
+
 def start_loop(processes, scenario, controller: bool = True):
     processes.start_node("planner", planner_args(scenario))
     processes.start_node("simulator", simulator_args(scenario, 0, "lockstep") + ["-p", "republish_period:=0.1"])
@@ -125,11 +136,9 @@ def test_restarted_controller_takes_over_within_the_bounds(processes, ros_client
     processes.start_node("controller", controller_args(scenario, "lockstep"), name="controller_b")
     assert loop.spin_until(lambda: loop.clock_ns > stalled), "the restarted controller never took over"
     advanced_wall = next(w for w, ns in loop.clock_walls if ns > stalled)
-    assert loop.spin_until(lambda: loop.clock_ns >= 5_000_000_000), "the run did not reach its end"
+    wait_finished(processes, scenario)
     after = loop.commands_after(killed_wall)
     assert after and within_bounds(after), max(after, key=lambda c: abs(c[3]))
-    assert loop.spin_until(lambda: processes.procs[1][1].poll() is not None, 30.0)
-    assert processes.procs[1][1].returncode == 0          # the simulator finished the run
     first = first_state_wall((tmp_path / "logs" / "controller_b.log").read_text())
     d = loop.diag.get("controller", {})
     print(f"\nrestart at sim t={stalled * 1e-9:.3f} s: take-over {advanced_wall - first:.3f} s after the new "
@@ -169,9 +178,9 @@ def test_late_controller_tracks_the_reference_at_the_current_sim_time(processes,
     car.step(DriveCommand(fresh.drive_velocity, fresh.steering_rate), scenario.control_period)
     assert loop.spin_until(lambda: late_ns + period_ns in loop.poses), "the late controller never answered"
     assert loop.poses[late_ns + period_ns][:2] == car.state[:2]
-    assert loop.spin_until(lambda: loop.clock_ns >= 2_300_000_000)
     assert loop.spin_until(lambda: loop.diag.get("controller", {}).get("first_state_time") == f"{late_ns * 1e-9:.9f}"
                            and int(loop.diag["controller"].get("saturated_speed_bound", "0")) >= 1)
+    wait_finished(processes, scenario)
     late = loop.commands_after(joined_wall)
     assert late and within_bounds(late), max(late, key=lambda c: abs(c[2]))
     d = loop.diag["controller"]
@@ -204,5 +213,5 @@ def test_initialpose_teleports_the_car_and_resets_the_strategy(processes, ros_cl
 
     assert loop.spin_until(teleported), "the car never appeared at the initialpose"
     assert all(abs(p[0]) < 10 for p in loop.poses.values())
-    assert loop.spin_until(lambda: loop.clock_ns >= 2_000_000_000), "the run did not go on after the reset"
+    wait_finished(processes, scenario)      # the run went on after the reset
     assert within_bounds(loop.commands)
