@@ -80,9 +80,11 @@ def test_strategy_switch_mid_run_from_tracking_to_parking(processes, ros_client)
     from geometry_msgs.msg import PoseStamped
     from rclpy.qos import DurabilityPolicy
 
+    # lambda1 = 2 (not fig05's 5): at 500 Hz fig05's gains ask |v2| = 2612 rad/s here and spin the
+    # car ten turns; the input guard saturates that at 100 rad/s (car_common.bounds), another run.
     scenario = load_scenario("fig05_approxlin_sinusoid", [
         "duration=40.0", "control_period=0.002", "initial_state=[0.0, 0.3, 0.0, 0.0]",
-        "reference.curve=line", "reference.params={speed: 0.5}"])
+        "reference.curve=line", "reference.params={speed: 0.5}", "strategy.gains={lambda1: 2.0}"])
     processes.start_node("planner", planner_args(scenario))
     processes.start_node("controller", controller_args(scenario, "lockstep") + [
         "-p", "smooth_time_varying.heat:=eta4", "-p", "smooth_time_varying.k_u1:=5.0"])

@@ -482,3 +482,18 @@ def test_input_guard_states_references_initialpose_and_saturation(client, proces
     finally:
         client.destroy_publisher(pose_pub)
         rig.close()
+
+
+@pytest.mark.parametrize("arg,words", [
+    ("max_speed:=0.0", ["max_speed", "(0, 1e3] m/s"]),
+    ("max_steering_rate:=-1.0", ["max_steering_rate", "(0, 1e4] rad/s"]),
+    ("max_steering_angle:=2.0", ["max_steering_angle", "(0, pi/2) rad"]),
+    ("workspace:=1e300", ["workspace", "(0, 1e7] m"]),
+])
+def test_bad_bound_at_start_up_exits_naming_it(processes, tmp_path, arg, words):
+    proc = processes.start_node("controller", ["-p", arg], name="bad_bound")
+    assert wait_until(lambda: proc.poll() is not None, START_TIMEOUT)
+    assert proc.returncode == 2
+    processes.stop_all()
+    log = (tmp_path / "logs" / "bad_bound.log").read_text()
+    assert all(w in log for w in words), log
