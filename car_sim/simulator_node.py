@@ -215,7 +215,8 @@ class SimulatorNode(Node):
             "finished" if self.finished else "running")
         values = {"mode": c.mode, "sim_time": f"{c.time_ns * 1e-9:.9f}", "steps": str(c.steps),
                   "accepted_commands": str(c.accepted), "dropped_commands": str(sum(c.dropped.values())),
-                  "watchdog_trips": str(c.watchdog.trips), "realtime_overruns": str(self.overruns)}
+                  "watchdog_trips": str(c.watchdog.trips), "realtime_overruns": str(self.overruns),
+                  "last_drop": c.last_drop}
         values.update({f"dropped_{k}": str(v) for k, v in sorted(c.dropped.items())})
         values.update({f"guard_{k}": str(v) for k, v in sorted(c.vehicle.guards.items())})
         if c.vehicle.guards:

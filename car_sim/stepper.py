@@ -53,13 +53,15 @@ class SimulatorCore:
         self.command_time_ns: int | None = None  # sim time at which the current command arrived
         self.awaiting_command = True
         self.dropped: Counter[str] = Counter()
+        self.last_drop = ""       # the latest refusal: reason and sim time
         self.accepted = 0
         self.watchdog = WatchdogState()
 
     # -- commands ---------------------------------------------------------------------------
     def drop(self, reason: str) -> None:
-        """Count a command that was refused (malformed, non-finite, wrong stamp...)."""
+        """Count a command that was refused (malformed, non-finite, beyond a bound, wrong stamp...)."""
         self.dropped[reason] += 1
+        self.last_drop = f"{reason} at t={self.time_ns * 1e-9:.6f} s"
 
     def submit(self, command: DriveCommand, stamp_ns: int) -> bool:
         """Offer a command stamped ``stamp_ns``; returns True when it was accepted.

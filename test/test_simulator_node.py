@@ -218,6 +218,7 @@ def test_commands_and_poses_beyond_the_bounds_are_dropped_by_reason(processes, r
                 "dropped_initialpose_workspace_bound": "1"}
     assert ros_client.spin_until(lambda: all(diag.last.get(k) == v for k, v in expected.items()), 10.0), diag.last
     assert diag.last["dropped_commands"] == "8" and diag.last["accepted_commands"] == "0"
+    assert diag.last["last_drop"].split(" at ")[0] in {k[len("dropped_"):] for k in expected}
     assert log.order == [0] and log.poses[0] == (0.0, 0.0, 0.0)   # nothing reached the wheels
     drive.publish(make_drive_cmd(0, 50.0, -20.0))                   # at the bounds: accepted
     assert ros_client.spin_until(lambda: 10_000_000 in log.poses, 10.0)
