@@ -413,6 +413,7 @@ def test_bad_strategy_at_start_up_exits_with_known_names(processes, tmp_path):
 DFL_GAINS = {"form": "car", "k_a": 15.0, "k_v": 75.0, "k_p": 125.0, "xi_init": "reference", "xi1_threshold": 0.05}
 
 
+@pytest.mark.slow
 def test_input_guard_states_references_initialpose_and_saturation(client, processes):
     """Finding 2: one odom at x = 1e300 made dynamic_feedback_linearization answer v2 = 1.2e302 and
     poisoned its compensator. Now: refused, zero command, the law reset (the next answer is a fresh

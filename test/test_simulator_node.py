@@ -190,6 +190,7 @@ def test_cmd_vel_yaw_rate_becomes_a_steering_set_point(processes, ros_client):
     assert ros_client.spin_until(lambda: len(yaw_rates) > 20 and abs(yaw_rates[-1] - 0.5) < 1e-9, 30.0), yaw_rates[-5:]
 
 
+@pytest.mark.slow
 def test_commands_and_poses_beyond_the_bounds_are_dropped_by_reason(processes, ros_client):
     """Finding 2: drive_cmd velocity [1e300, 0] moved the car to x = 2e300 m and initialpose
     x = 1e300 was accepted; now each is dropped, counted as dropped_<reason>, never integrated."""
