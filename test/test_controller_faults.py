@@ -195,11 +195,13 @@ def test_late_controller_tracks_the_reference_at_the_current_sim_time(processes,
 
 
 def test_initialpose_teleports_the_car_and_resets_the_strategy(processes, ros_client):
-    scenario = load_scenario("default", ["duration=2.0"])
+    scenario = load_scenario("default", ["duration=6.0"])   # long enough to outlast a lagging client
     loop = Loop(ros_client)
     start_loop(processes, scenario)
     pose_pub = ros_client.node.create_publisher(PoseWithCovarianceStamped, "initialpose", 10)
     assert loop.spin_until(lambda: loop.clock_ns >= 500_000_000 and pose_pub.get_subscription_count() >= 2)
+    sim = next(p for n, p, _ in processes.procs if n == "simulator")
+    assert sim.poll() is None, "the run ended before the initialpose was sent"
     far = PoseWithCovarianceStamped()
     far.pose.pose.position.x, far.pose.pose.orientation.w = 1e300, 1.0
     pose_pub.publish(far)                    # refused by both
