@@ -1,4 +1,5 @@
-"""``car list``: the registered strategies with their gains, and the scenario files."""
+"""``car list``: the registered strategies with their gains, the scenario files, and (``-v``) every
+scenario key that ``--set`` accepts (from the one schema table, :data:`car_tools.scenario.SCHEMA`)."""
 from __future__ import annotations
 
 import argparse
@@ -6,12 +7,13 @@ import dataclasses
 
 from car_control.strategies import strategy_class, strategy_names
 from car_control.strategies.base import describe_range
-from car_tools.scenario import find_scenario, scenario_names
+from car_tools.scenario import find_scenario, scenario_names, settable_keys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", nargs="?", choices=("all", "strategies", "scenarios"), default="all")
-    parser.add_argument("-v", "--verbose", action="store_true", help="show every gain with its range")
+    parser.add_argument("what", nargs="?", choices=("all", "strategies", "scenarios", "keys"),
+                        default="all", help="what to list (keys: every scenario key --set accepts)")
+    parser.add_argument("-v", "--verbose", action="store_true", help="show every gain with its range, and the scenario keys")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -36,4 +38,8 @@ def run(args: argparse.Namespace) -> int:
             with open(find_scenario(name), encoding="utf-8") as fh:
                 desc = (yaml.safe_load(fh) or {}).get("description", "")
             print(f"  {name:34s} {desc}")
+    if args.what == "keys" or (args.what == "all" and args.verbose):
+        print("scenario keys (--set KEY=VALUE; gains: strategy.gains.<gain> as listed above):")
+        for key, valid, doc in settable_keys():
+            print(f"  {key:42s} {valid}  {doc}")
     return 0

@@ -64,11 +64,9 @@ def write_scenario_yaml(path: Path, scenario: Any) -> Path:
 
 
 def load_run_scenario(path: Path) -> Any:
-    from car_tools.scenario import parse_scenario
+    from car_tools.scenario import parse_scenario, read_scenario_file
 
-    with open(path, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh) or {}
-    return parse_scenario(data, default_name=Path(path).parent.name)
+    return parse_scenario(read_scenario_file(path), default_name=Path(path).parent.name)
 
 
 # -- the one writer -------------------------------------------------------------------------------
@@ -133,10 +131,12 @@ def _path_xy(path: Any) -> tuple[np.ndarray, np.ndarray] | None:
 
 def write_run_outputs(out_dir: Path, arrays: Mapping[str, Any], scenario: Any, reference: Any = None, *,
                       figures: bool = True, extra: Mapping[str, Any] | None = None,
-                      write_csv: bool = True) -> dict[str, Any]:
+                      write_csv: bool = True, keep: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Write ``trajectory.csv``, ``scenario.yaml``, ``metrics.json`` and (``figures``) the PNGs of a
     run into ``out_dir``; returns the metrics. ``reference`` defaults to the scenario's, built as
-    the runs build it; ``extra`` (JSON-friendly) is stored under ``metrics["run"]``."""
+    the runs build it; ``extra`` (JSON-friendly) is stored under ``metrics["run"]``. Entries of
+    ``keep`` (an earlier metrics.json) that this call does not compute are kept as they were, and
+    its ``files`` that still exist stay listed."""
     from car_tools.metrics import json_safe
 
     out_dir = Path(out_dir)
@@ -154,8 +154,11 @@ def write_run_outputs(out_dir: Path, arrays: Mapping[str, Any], scenario: Any, r
     files = []
     if figures:
         files = _figures(out_dir, arrays, scenario, plot)
-    metrics["files"] = sorted([TRAJECTORY_CSV] * write_csv + [SCENARIO_YAML] * (scenario is not None)
-                              + [METRICS_JSON] + [p.name for p in files])
+    written = [TRAJECTORY_CSV] * write_csv + [SCENARIO_YAML] * (scenario is not None) + [METRICS_JSON]
+    kept_files = [f for f in (keep or {}).get("files", []) if isinstance(f, str) and (out_dir / f).is_file()]
+    for key, value in (keep or {}).items():
+        metrics.setdefault(key, value)
+    metrics["files"] = sorted(set(written + [p.name for p in files] + kept_files))
     (out_dir / METRICS_JSON).write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n", encoding="utf-8")
     return metrics
 
@@ -200,6 +203,18 @@ def load_run(path: Path) -> tuple[dict[str, np.ndarray], Any, Path]:
     raise ValueError(f"{path}: not a run folder (trajectory.csv), a bag folder or an .mcap file")
 
 
+def _previous_metrics(path: Path) -> dict[str, Any]:
+    """The metrics.json already in the output folder (what ``car report`` must not drop), or {}."""
+    if not path.is_file():
+        return {}
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        print(f"car report: warning: {path} is unreadable ({exc}); writing it anew")
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("path", type=Path, help="run folder, bag folder or .mcap file")
     parser.add_argument("--out", type=Path, default=None,
@@ -216,7 +231,9 @@ def run(args: argparse.Namespace) -> int:
     same_folder = from_csv and Path(out).resolve() == Path(args.path).resolve()
     if scenario is None:
         print(f"car report: no scenario.yaml found for {args.path}: reporting the inputs only")
-    metrics = write_run_outputs(out, arrays, scenario, figures=not args.no_figures, write_csv=not same_folder)
+    previous = _previous_metrics(Path(out) / METRICS_JSON)
+    metrics = write_run_outputs(out, arrays, scenario, figures=not args.no_figures, write_csv=not same_folder,
+                                keep=previous)
     print(f"car report: wrote {', '.join(metrics['files'])} to {out}")
     print(f"  {summary_line(metrics)}")
     return 0

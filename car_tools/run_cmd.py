@@ -1,14 +1,21 @@
-"""``car run SCENARIO [--out DIR] [--set key=value ...] [--headless] [--no-figures]``: run one scenario.
+"""``car run SCENARIO [--out DIR] [--force] [--set key=value ...] [--headless] [--no-figures]``: run one scenario.
 
 By default the run goes through ROS (simulator, planner, controller and recorder as separate
 processes, :func:`car_tools.ros_run.run_ros`); ``--headless`` runs the same closed loop in-process
 (:func:`car_tools.headless.run_headless`). Either way the outputs (trajectory.csv, metrics.json,
 scenario.yaml, figures) land in ``--out`` (default ``runs/<scenario name>``).
+
+Everything is checked before any work starts: the scenario and every ``--set`` against the schema
+(:mod:`car_tools.scenario`), and ``--out`` (:func:`car_tools.outputs.prepare_out_dir`: a folder
+holding an earlier run is refused unless ``--force``). A ROS run whose node died still writes what
+its bag holds, marked incomplete in metrics.json (``run.complete: false``), and exits with code 1.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
+import sys
 import time
 from pathlib import Path
 
@@ -18,6 +25,9 @@ from car_tools.placement import PLACEMENTS
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario name (config/scenarios/<name>.yaml) or path to a YAML file")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario name>)")
+    parser.add_argument("--force", action="store_true",
+                        help="reuse a non-empty --out: remove the earlier run's outputs (bag/, logs/, "
+                             "trajectory.csv, metrics.json, scenario.yaml, diagnostics.csv, *.png) first")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario entry by its dotted key, e.g. strategy.gains.lambda1=3")
     parser.add_argument("--headless", action="store_true", help="run in-process without ROS")
@@ -40,10 +50,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from car_tools.metrics import summary_line
+    from car_tools.outputs import prepare_out_dir
     from car_tools.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.overrides)
     out_dir = args.out if args.out is not None else Path("runs") / scenario.name
+    if not args.headless and importlib.util.find_spec("car_tools.ros_run") is None:
+        print("car run: ROS runs are not available yet (car_tools/ros_run.py is missing); use --headless")
+        return 2
+    prepare_out_dir(out_dir, force=args.force)
     start = time.perf_counter()
     if args.headless:
         from car_tools.headless import run_headless
@@ -53,19 +68,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"car run: {scenario.name} headless, {result.steps} steps in {result.loop_seconds:.2f} s "
               f"(total {result.total_seconds:.2f} s)")
     else:
-        try:
-            ros_run = importlib.import_module("car_tools.ros_run")
-        except ModuleNotFoundError as exc:
-            if exc.name != "car_tools.ros_run":
-                raise
-            print("car run: ROS runs are not available yet (car_tools/ros_run.py is missing); use --headless")
-            return 2
+        ros_run = importlib.import_module("car_tools.ros_run")
         outcome = ros_run.run_ros(scenario, out_dir, args)
         if isinstance(outcome, int) and outcome != 0:
             return outcome
         metrics = outcome if isinstance(outcome, dict) else _read_metrics(out_dir)
         print(f"car run: {scenario.name} over ROS in {time.perf_counter() - start:.2f} s")
     print(f"car run: outputs in {out_dir}")
+    run_info = (metrics or {}).get("run", {})
+    if run_info.get("complete") is False:
+        print(f"car run: error: the run is incomplete: {run_info.get('incomplete', 'see metrics.json')}",
+              file=sys.stderr)
+        return 1
     if metrics:
         print(f"  {summary_line(metrics)}")
     return 0

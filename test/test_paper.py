@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import pytest
 
@@ -105,12 +104,11 @@ def test_a_failing_run_gives_a_nonzero_exit_code(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_full_paper_run_is_fast_and_reproduces_the_chapter(tmp_path):
-    start = time.perf_counter()
+def test_full_paper_run_reproduces_the_chapter(tmp_path):
+    # No wall-time assertion (issue 9, finding 8): how long car paper takes is printed by
+    # car paper itself ("total wall time") and measured by the benchmarks, not checked here.
     assert cli.main(["paper", "--out", str(tmp_path), "--jobs", "2"]) == 0
-    wall = time.perf_counter() - start
     report = json.loads((tmp_path / "report.json").read_text())
     assert set(report["runs"]) == set(PAPER_SCENARIOS)
     failed = [s for s in report["statements"] if s["result"] == "FAIL"]
     assert not failed, failed
-    assert wall < 15.0, f"car paper took {wall:.1f} s (target < 10 s on 2 idle cores)"

@@ -111,3 +111,17 @@ def test_report_without_a_scenario_reports_the_inputs(tmp_path, capsys):
 
 def test_report_refuses_other_paths(tmp_path):
     assert cli.main(["report", str(tmp_path)]) == 2
+
+
+def test_report_keeps_what_it_did_not_compute(tmp_path, capsys):
+    # Issue 9, finding 3: car report RUN_DIR rewrote metrics.json without its run block.
+    run = tmp_path / "run"
+    extra = {"runner": "ros", "complete": False, "incomplete": "controller died", "wall_time_s": 3.5}
+    first = write_run_outputs(run, _arrays(), parse_scenario(GOAL_SCENARIO), figures=False, extra=extra)
+    (run / "metrics.json").write_text(json.dumps({**first, "note": "added by hand"}))
+    assert cli.main(["report", str(run), "--no-figures"]) == 0
+    again = json.loads((run / "metrics.json").read_text())
+    assert again["run"] == extra
+    assert again["note"] == "added by hand"
+    assert again["final_error"] == first["final_error"]
+    assert set(first["files"]) <= set(again["files"])
