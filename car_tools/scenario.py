@@ -250,6 +250,11 @@ def _short(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
+def _plain(text: str) -> str:
+    """``text`` as is when printable, else its repr (so that an error stays on one line)."""
+    return text if text.isprintable() else repr(text)
+
+
 def _fail(dotted: str, valid: str, value: Any) -> ValueError:
     return ValueError(f"scenario: {dotted} must be {valid}, got {_short(value)}")
 
@@ -283,13 +288,13 @@ def children(path: str, data: Mapping[str, Any]) -> list[str] | None:
     return [_leaf(k) for k in SCHEMA if _parent(k) == path]
 
 
-def unknown_key_error(dotted: str, known: Sequence[str], source: str = "scenario") -> ValueError:
-    """``unknown key ...; did you mean ...?`` (difflib's nearest known key), on one line."""
-    parent, leaf = _parent(dotted), _leaf(dotted)
-    close = difflib.get_close_matches(leaf, list(known), n=1, cutoff=0.6)
+def unknown_key_error(parent: str, leaf: Any, known: Sequence[str], source: str = "scenario") -> ValueError:
+    """``unknown key ...; did you mean ...?`` (difflib's nearest known key), on one line.
+    ``parent`` is the (known) dotted path of the mapping, ``leaf`` the key found in it."""
+    close = difflib.get_close_matches(str(leaf), list(known), n=1, cutoff=0.6)
     hint = f"; did you mean {_join(parent, close[0])!r}?" if close else ""
     where = f"under {parent}" if parent else "at the top"
-    return ValueError(f"{source}: unknown key {_short(dotted)}{hint} (known {where}: {', '.join(known)})")
+    return ValueError(f"{source}: unknown key {_short(_join(parent, leaf))}{hint} (known {where}: {', '.join(known)})")
 
 
 def _typed(dotted: str, key: Key, value: Any) -> Any:
@@ -339,7 +344,7 @@ def _check_mapping(path: str, value: Mapping[str, Any], data: Mapping[str, Any])
     known = children(path, data) or []
     for k in value:
         if not isinstance(k, str) or k not in known:
-            raise unknown_key_error(_join(path, k), known)
+            raise unknown_key_error(path, k, known)
     out: dict[str, Any] = {}
     for leaf in known:
         dotted = _join(path, leaf)
@@ -444,12 +449,12 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
         try:
             value = yaml_load(raw)
         except yaml.YAMLError as exc:
-            raise ValueError(f"--set {key}: the value is not valid YAML: {_one_line(exc)}") from None
+            raise ValueError(f"--set {_plain(key)}: the value is not valid YAML: {_one_line(exc)}") from None
         node = data
         for i, part in enumerate(parts[:-1]):
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
-                raise ValueError(f"--set {key}: {'.'.join(parts[:i + 1])} is not a mapping in the scenario")
+                raise ValueError(f"--set {_plain(key)}: {_plain('.'.join(parts[:i + 1]))} is not a mapping in the scenario")
         node[parts[-1]] = value
         keys.append((key.strip(), parts))
     for key, parts in keys:
@@ -465,9 +470,9 @@ def _check_key_path(key: str, parts: list[str], data: Mapping[str, Any]) -> None
         if known is None:
             if SCHEMA.get(path) is not None and SCHEMA[path].kind in ("params", "gains"):
                 return  # the curve or strategy name is itself wrong: its own check says so
-            raise ValueError(f"--set {key}: {path} is not a mapping ({SCHEMA[path].valid})")
+            raise ValueError(f"--set {_plain(key)}: {path} is not a mapping ({SCHEMA[path].valid})")
         if part not in known:
-            raise unknown_key_error(_join(path, part), known, source=f"--set {key}")
+            raise unknown_key_error(path, part, known, source=f"--set {_plain(key)}")
         path = _join(path, part)
 
 

@@ -240,7 +240,7 @@ def test_fuzz_any_mapping(data):
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(st.tuples(_known_keys, st.text(max_size=20)), max_size=4))
+@given(st.lists(st.tuples(st.one_of(_known_keys, st.text(max_size=10)), st.text(max_size=20)), max_size=4))
 def test_fuzz_set_overrides(items):
     _assert_one_line_value_error(lambda: parse_scenario(apply_overrides(BASE, [f"{k}={v}" for k, v in items])))
 
