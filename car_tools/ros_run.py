@@ -20,7 +20,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 from car_tools.placement import describe as describe_placement
 from car_tools.placement import plan as plan_placement
@@ -91,14 +91,104 @@ def _progress(clock_ns: int | None, total: float, started: float) -> str:
     return f"sim time {t:7.2f} / {total:.2f} s  ({100 * t / total:5.1f} %, {t / wall if wall > 0 else 0:.2f}x real time)"
 
 
+#: Node names of this package: one of them already on the domain means another run is there.
+OWN_NODES = ("simulator", "controller", "planner", "recorder")
+#: Topics only a running simulator (or a bag being played) publishes.
+SIMULATOR_TOPICS = ("odom", "/clock", "drive_cmd")
+#: How long ``car run`` listens to the domain for another simulator before starting its own, s.
+#: DDS discovery of a running participant took 0.5-0.7 s on the loaded 2-core machine (issue 9);
+#: 1.5 s leaves margin, and is what every ROS run's start-up pays when the domain is free.
+GRAPH_CHECK_S = 1.5
+_UNKNOWN = "_NODE_NAME_UNKNOWN_"
+
+
+def other_simulator(node: Any, seconds: float = GRAPH_CHECK_S) -> str | None:
+    """What of another run is on ``node``'s domain (a node named like ours, or a publisher of
+    ``odom``, ``/clock`` or ``drive_cmd``), listening up to ``seconds`` for discovery; None if nothing.
+    A publisher found before its node's name is known is waited on (up to 1 s) to name it."""
+    deadline = time.monotonic() + seconds
+    found = None
+    while True:
+        found = _graph_intruders(node) or found
+        if found and _UNKNOWN not in found:
+            return found
+        if time.monotonic() >= deadline + (1.0 if found else 0.0):
+            return found
+        time.sleep(0.1)
+
+
+def _graph_intruders(node: Any) -> str | None:
+    own = node.get_fully_qualified_name()
+    names = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()
+                   if n in OWN_NODES and f"{ns.rstrip('/')}/{n}" != own)
+    publishers: dict[str, set[str]] = {}
+    for topic, _ in node.get_topic_names_and_types():
+        if not any(topic == t or topic.endswith("/" + t.lstrip("/")) for t in SIMULATOR_TOPICS):
+            continue
+        for info in node.get_publishers_info_by_topic(topic):
+            who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+            if who != own:
+                publishers.setdefault(who, set()).add(topic)
+    if not names and not publishers:
+        return None
+    parts = [f"node {who} publishes {', '.join(sorted(publishers[who]))}" for who in sorted(publishers)]
+    parts += [f"node {who} is running" for who in names if who not in publishers]
+    return "; ".join(parts)
+
+
+def _first_failure(procs: ProcessGroup) -> tuple[str, int] | None:
+    """(name, exit code) of the first process that already exited with an error, or None."""
+    for name, proc, _ in procs.procs:
+        code = proc.poll()
+        if code not in (None, 0):
+            return name, code
+    return None
+
+
+def _running(procs: ProcessGroup, name: str) -> bool:
+    return any(n == name and proc.poll() is None for n, proc, _ in procs.procs)
+
+
+def describe_exit(code: int) -> dict[str, Any]:
+    """An exit code as metrics.json keeps it: the code, and the signal when a signal ended it."""
+    import signal as _signal
+
+    info: dict[str, Any] = {"exit_code": code, "signal": None}
+    if code < 0:
+        try:
+            info["signal"] = _signal.Signals(-code).name
+        except ValueError:
+            info["signal"] = f"signal {-code}"
+    return info
+
+
+def recover_if_needed(bag_dir: Path) -> str | None:
+    """Recover the bag of a recorder that did not close it (car_sim.bag.recover); returns a note
+    of what was done, or None when the bag was complete."""
+    from car_sim.bag.recover import is_complete, recover_bag
+
+    files = sorted(bag_dir.glob("*.mcap")) if bag_dir.is_dir() else []
+    if not files:
+        return "the recorder left no .mcap file"
+    if all(is_complete(f) for f in files) and (bag_dir / "metadata.yaml").is_file():
+        return None
+    try:
+        results = recover_bag(bag_dir)
+    except Exception as exc:  # noqa: BLE001 - whatever the damage, the run's outputs must still be written
+        return f"the bag could not be recovered: {' '.join(str(exc).split())}"
+    return "the bag was recovered: " + "; ".join(r.note().split(". ")[0] for r in results)
+
+
 def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None = None) -> dict[str, Any]:
-    """Run ``scenario`` over ROS into ``out_dir``; returns the metrics."""
+    """Run ``scenario`` over ROS into ``out_dir``; returns the metrics.
+
+    Refused (ValueError, before any process starts): another simulator on the domain. A node that
+    dies, or a run past its timeout, ends the run: the others are stopped (the recorder last, so its
+    bag closes; a bag a killed recorder left is recovered), and the outputs hold what the bag has,
+    with ``run.complete: false`` and which node died, how, and its log in metrics.json."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.signals import SignalHandlerOptions
-
-    from car_sim.bag.export import trajectory_from_bag
-    from car_tools.report import write_run_outputs
 
     mode = getattr(args, "mode", None) or "lockstep"
     domain = getattr(args, "domain_id", None)
@@ -113,73 +203,131 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
     env = ros_environment(domain)
     log_dir = out_dir / "logs"
     placement = plan_placement(getattr(args, "placement", None) or "auto", mode)
-    if not quiet:
-        print(f"[car run] {mode}; {describe_placement(placement)}", file=sys.stderr, flush=True)
-    started = time.monotonic()
-    context = None
-    with ProcessGroup(env, log_dir=log_dir, placement=placement) as procs:
-        procs.start_node("recorder", _p("use_sim_time", True) + _p("output", str(bag_dir))
-                         + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
-        procs.start_node("planner", planner_args(scenario))
-        procs.start_node("controller", controller_args(scenario, mode))
-        sim = procs.start_node("simulator", simulator_args(scenario, 2, mode))
-        # A light observer for progress output: the simulator's 1 Hz /diagnostics (not /clock,
-        # whose 1 kHz wake-ups would take CPU from the loop).
-        os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
-        context = rclpy.Context()
-        # Keep Python's own SIGINT handling: Ctrl-C raises KeyboardInterrupt here, and leaving the
-        # ProcessGroup stops every process (rclpy's handler would only shut the context down).
-        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-        node = rclpy.create_node("car_run_observer", context=context)
-        last = {"clock": None}
+    # A light observer: first to see that no other simulator is on the domain, then for progress
+    # output, the simulator's 1 Hz /diagnostics (not /clock, whose 1 kHz wake-ups would take CPU
+    # from the loop).
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
+    context = rclpy.Context()
+    # Keep Python's own SIGINT handling: Ctrl-C raises KeyboardInterrupt here, and leaving the
+    # ProcessGroup stops every process (rclpy's handler would only shut the context down).
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("car_run_observer", context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        intruder = other_simulator(node)
+        if intruder:
+            raise ValueError(f"another simulator is on ROS_DOMAIN_ID {env.get('ROS_DOMAIN_ID', '0')} ({intruder}): "
+                             "stop it, or run on a free domain with --domain-id N")
+        if not quiet:
+            print(f"[car run] {mode}; {describe_placement(placement)}", file=sys.stderr, flush=True)
+        started = time.monotonic()
+        failure: dict[str, Any] | None = None
+        with ProcessGroup(env, log_dir=log_dir, placement=placement) as procs:
+            procs.start_node("recorder", _p("use_sim_time", True) + _p("output", str(bag_dir))
+                             + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
+            procs.start_node("planner", planner_args(scenario))
+            procs.start_node("controller", controller_args(scenario, mode))
+            sim = procs.start_node("simulator", simulator_args(scenario, 2, mode))
+            last = {"clock": None}
 
-        def on_diagnostics(msg: DiagnosticArray) -> None:
-            for status in msg.status:
-                if status.name == "simulator":
-                    values = {kv.key: kv.value for kv in status.values}
-                    if "sim_time" in values:
-                        last["clock"] = int(round(float(values["sim_time"]) * 1e9))
+            def on_diagnostics(msg: DiagnosticArray) -> None:
+                for status in msg.status:
+                    if status.name == "simulator":
+                        values = {kv.key: kv.value for kv in status.values}
+                        if "sim_time" in values:
+                            last["clock"] = int(round(float(values["sim_time"]) * 1e9))
 
-        node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        next_print = time.monotonic() + 1.0
-        try:
+            node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
+            next_print = time.monotonic() + 1.0
             while sim.poll() is None:
                 executor.spin_once(timeout_sec=0.2)
-                procs.check_alive()
+                died = _first_failure(procs)
+                if died is not None:
+                    failure = {"node": died[0], **describe_exit(died[1])}
+                    break
                 now = time.monotonic()
                 if now - started > timeout:
-                    raise RuntimeError(f"the run did not finish within {timeout:.0f} s of wall time")
+                    failure = {"node": None, "timeout_s": timeout}
+                    break
                 if now >= next_print and not quiet:
                     print(f"[car run] {_progress(last['clock'], scenario.duration, started)}", file=sys.stderr,
                           flush=True)
                     next_print = now + 1.0
-        finally:
-            executor.shutdown()
-            node.destroy_node()
-            rclpy.try_shutdown(context=context)
-        if sim.returncode != 0:
-            raise RuntimeError(f"simulator exited with code {sim.returncode}; see {log_dir / 'simulator.log'}")
-        wall = time.monotonic() - started
-        for name in ("controller", "planner", "recorder"):
-            code = procs.stop(name, timeout=10.0)
-            if name == "recorder" and code not in (0, None, -2):
-                raise RuntimeError(f"recorder exited with code {code}; see {log_dir / 'recorder.log'}")
+            if failure is None and sim.returncode != 0:
+                failure = {"node": "simulator", **describe_exit(sim.returncode)}
+            wall = time.monotonic() - started
+            recorder_running = _running(procs, "recorder")
+            for name in ("simulator", "controller", "planner", "recorder"):
+                code = procs.stop(name, timeout=10.0)
+                if name == "recorder" and code not in (0, None, -2) and failure is None:
+                    failure = {"node": "recorder", **describe_exit(code), "at_stop": recorder_running}
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
     placement_problems = procs.placement_problems()
     for problem in placement_problems:
         print(f"[car run] warning: placement not applied to {problem}", file=sys.stderr, flush=True)
-    gaps: dict[str, int] = {}
-    arrays = trajectory_from_bag(bag_dir, gaps=gaps)
-    expected = scenario.steps + 1
     extra = {"mode": mode, "transport": "ros", "placement": describe_placement(placement),
-             "placement_problems": placement_problems,
-             "wall_time_s": round(wall, 3), "states": int(len(arrays["t"])),
-             "expected_states": expected, "real_time_factor": round(scenario.duration / wall, 3) if wall else None,
-             "states_without_joint_states": gaps["without_joint_states"],
-             "states_without_command": gaps["without_command"]}
-    if len(arrays["t"]) != expected or gaps["without_joint_states"] or gaps["without_command"]:
-        print(f"[car run] warning: the bag holds {len(arrays['t'])} states (expected {expected}); "
-              f"{gaps['without_joint_states']} without joint_states, {gaps['without_command']} without a "
-              f"command: the recorder missed messages", file=sys.stderr)
-    return write_run_outputs(out_dir, arrays, scenario, figures=not getattr(args, "no_figures", False), extra=extra)
+             "placement_problems": placement_problems, "wall_time_s": round(wall, 3),
+             "real_time_factor": round(scenario.duration / wall, 3) if wall else None,
+             "complete": failure is None}
+    if failure is not None:
+        if failure["node"] is not None:
+            failure["log"] = str(log_dir / f"{failure['node']}.log")
+        extra["died"] = failure
+        extra["incomplete"] = _failure_text(failure)
+    return _write_outputs(out_dir, bag_dir, scenario, extra, figures=not getattr(args, "no_figures", False))
+
+
+def _failure_text(failure: Mapping[str, Any]) -> str:
+    """One line: which node died and how, and where its log is."""
+    if failure["node"] is None:
+        return f"the run did not finish within {failure['timeout_s']:.0f} s of wall time (--timeout)"
+    how = f"killed by {failure['signal']}" if failure.get("signal") else f"exit code {failure['exit_code']}"
+    if failure.get("at_stop"):
+        return f"the {failure['node']} did not stop cleanly when asked at the end ({how}); see {failure['log']}"
+    return f"the {failure['node']} died ({how}); see {failure['log']}"
+
+
+def _write_outputs(out_dir: Path, bag_dir: Path, scenario: Scenario, extra: dict[str, Any],
+                   figures: bool) -> dict[str, Any]:
+    """The run's outputs from its bag (recovered first if the recorder did not close it); an
+    incomplete run writes what the bag holds, and at least metrics.json saying why."""
+    from car_sim.bag.export import trajectory_from_bag
+    from car_tools.metrics import json_safe
+    from car_tools.report import METRICS_JSON, SCENARIO_YAML, write_run_outputs, write_scenario_yaml
+
+    complete = extra["complete"]
+    recovery = recover_if_needed(bag_dir)
+    if recovery:
+        extra["bag"] = recovery
+        print(f"[car run] {recovery}", file=sys.stderr, flush=True)
+    gaps: dict[str, int] = {}
+    try:
+        arrays = trajectory_from_bag(bag_dir, gaps=gaps)
+    except Exception as exc:  # noqa: BLE001 - a broken bag must not lose the rest of the outputs
+        if complete:
+            raise
+        arrays, extra["bag_error"] = None, " ".join(str(exc).split())
+    if arrays is not None:
+        expected = scenario.steps + 1
+        extra.update({"states": int(len(arrays["t"])), "expected_states": expected,
+                      "states_without_joint_states": gaps["without_joint_states"],
+                      "states_without_command": gaps["without_command"]})
+        if complete and (len(arrays["t"]) != expected or gaps["without_joint_states"] or gaps["without_command"]):
+            print(f"[car run] warning: the bag holds {len(arrays['t'])} states (expected {expected}); "
+                  f"{gaps['without_joint_states']} without joint_states, {gaps['without_command']} without a "
+                  f"command: the recorder missed messages", file=sys.stderr)
+        if len(arrays["t"]) >= 2 or complete:
+            try:
+                return write_run_outputs(out_dir, arrays, scenario, figures=figures, extra=extra)
+            except Exception as exc:  # noqa: BLE001 - too little data for the metrics: keep the rest
+                if complete:
+                    raise
+                extra["metrics_error"] = " ".join(str(exc).split())
+    write_scenario_yaml(out_dir / SCENARIO_YAML, scenario)
+    metrics = {"run": json_safe(extra), "files": sorted([METRICS_JSON, SCENARIO_YAML])}
+    (out_dir / METRICS_JSON).write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return metrics

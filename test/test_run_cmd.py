@@ -26,6 +26,7 @@ def processes_with_marker(marker: str) -> list[int]:
     return pids
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupting_a_run_stops_every_process(sig, tmp_path, ros_env):
     marker = f"CAR_TEST_MARKER={uuid.uuid4().hex}"
@@ -64,3 +65,87 @@ def test_bad_override_is_refused_naming_the_key(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "car_tools.cli", "run", "default", "--headless", "--out",
                            str(tmp_path), "--set", "duration=-1"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "duration" in proc.stderr
+
+
+# -- issue 9: faults during a run, and another simulator on the domain --------------------------
+def _pids_of(marker: str, module: str) -> list[int]:
+    """PIDs of the run's processes (``marker`` in their environment) running ``python -m module``."""
+    pids = []
+    for pid in processes_with_marker(marker):
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if module.encode() in cmdline:
+            pids.append(pid)
+    return pids
+
+
+def _run_and_kill(node_module: str, tmp_path, ros_env) -> tuple[int, str, Path]:
+    """Start ``car run fig34_nonsmooth_tv_I`` (60 s of sim time), SIGKILL one node once the bag
+    has been growing for a few seconds; returns (exit code, output, run folder)."""
+    marker = uuid.uuid4().hex
+    env = dict(ros_env, CAR_TEST_MARKER=marker)
+    out_dir = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "car_tools.cli", "run", "fig34_nonsmooth_tv_I", "--out",
+                             str(out_dir), "--quiet", "--no-figures"], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list((out_dir / "bag").glob("*.mcap")) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(4.0)  # a few chunks of the bag are on disk (max_chunk_interval 1 s)
+        victims = _pids_of(marker, node_module)
+        assert victims, f"no {node_module} process found"
+        for pid in victims:
+            os.kill(pid, signal.SIGKILL)
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert processes_with_marker(marker) == []
+    return proc.returncode, out, out_dir
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("node, module", [("controller", "car_control.controller_node"),
+                                          ("recorder", "car_sim.recorder_node")])
+def test_a_node_killed_during_a_run_leaves_its_outputs_marked_incomplete(node, module, tmp_path, ros_env):
+    import json
+
+    code, out, run = _run_and_kill(module, tmp_path, ros_env)
+    assert code == 1, out
+    assert "Traceback" not in out, out
+    assert f"the {node} died (killed by SIGKILL)" in out, out
+    metrics = json.loads((run / "metrics.json").read_text())
+    died = metrics["run"]["died"]
+    assert metrics["run"]["complete"] is False
+    assert died["node"] == node and died["signal"] == "SIGKILL" and died["exit_code"] == -9
+    assert Path(died["log"]) == run / "logs" / f"{node}.log" and Path(died["log"]).is_file()
+    # What the bag holds is written (for a killed recorder: recovered first).
+    rows = (run / "trajectory.csv").read_text().splitlines()
+    assert rows[0] == "t,x,y,theta,phi,v1,v2" and len(rows) > 100
+    assert metrics["run"]["states"] == len(rows) - 1 < metrics["run"]["expected_states"]
+    if node == "recorder":
+        assert "recovered" in metrics["run"]["bag"]
+        assert (run / "bag" / "metadata.yaml").is_file()
+
+
+@pytest.mark.slow
+def test_a_second_simulator_on_the_domain_is_refused_before_the_run_starts(tmp_path, processes, ros_client,
+                                                                           capsys):
+    from car_tools import cli
+
+    processes.start_node("simulator", ["-p", "wheelbase:=1.0", "-p", "initial_state:=[0.0, 0.0, 0.0, 0.0]",
+                                       "-p", "mode:=realtime", "-p", "control_period:=0.01"])
+    names = lambda: [n for n, _ in ros_client.node.get_node_names_and_namespaces()]  # noqa: E731
+    assert ros_client.spin_until(lambda: "simulator" in names(), timeout=60), "the simulator did not start"
+    out_dir = tmp_path / "run"
+    code = cli.main(["run", "fig05_approxlin_sinusoid", "--set", "duration=1", "--out", str(out_dir), "--quiet",
+                     "--no-figures", "--timeout", "60"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert "another simulator is on ROS_DOMAIN_ID" in err and "/simulator" in err and "--domain-id" in err
+    assert not (out_dir / "logs").exists() and not (out_dir / "bag").exists()  # none of its nodes started
