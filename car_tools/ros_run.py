@@ -149,6 +149,15 @@ def _running(procs: ProcessGroup, name: str) -> bool:
     return any(n == name and proc.poll() is None for n, proc, _ in procs.procs)
 
 
+def _last_line(path: Path, limit: int = 200) -> str:
+    """The last non-empty line of a log (cut to ``limit`` characters), or ""."""
+    try:
+        lines = [ln.strip() for ln in path.read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    return lines[-1][:limit] if lines else ""
+
+
 def describe_exit(code: int) -> dict[str, Any]:
     """An exit code as metrics.json keeps it: the code, and the signal when a signal ended it."""
     import signal as _signal
@@ -276,6 +285,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
     if failure is not None:
         if failure["node"] is not None:
             failure["log"] = str(log_dir / f"{failure['node']}.log")
+            failure["last_log_line"] = _last_line(log_dir / f"{failure['node']}.log")
         extra["died"] = failure
         extra["incomplete"] = _failure_text(failure)
     return _write_outputs(out_dir, bag_dir, scenario, extra, figures=not getattr(args, "no_figures", False))
@@ -286,9 +296,11 @@ def _failure_text(failure: Mapping[str, Any]) -> str:
     if failure["node"] is None:
         return f"the run did not finish within {failure['timeout_s']:.0f} s of wall time (--timeout)"
     how = f"killed by {failure['signal']}" if failure.get("signal") else f"exit code {failure['exit_code']}"
+    # A node that exits with an error code says why in its last line; a signal leaves no reason.
+    said = f": {failure['last_log_line']}" if failure.get("last_log_line") and not failure.get("signal") else ""
     if failure.get("at_stop"):
         return f"the {failure['node']} did not stop cleanly when asked at the end ({how}); see {failure['log']}"
-    return f"the {failure['node']} died ({how}); see {failure['log']}"
+    return f"the {failure['node']} died ({how}{said}); see {failure['log']}"
 
 
 def _write_outputs(out_dir: Path, bag_dir: Path, scenario: Scenario, extra: dict[str, Any],

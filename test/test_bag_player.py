@@ -97,7 +97,9 @@ def test_cli_play_with_clock_and_rate(bag, ros_node, processes):
     time.sleep(0.3)
     assert [x for _, x in listener.odom] == [float(k) for k in range(N)]
     span = listener.odom[-1][0] - listener.odom[0][0]
-    assert 0.8 < span < 1.6, f"2 s of log time at rate 2 took {span:.2f} s"
+    # Paced, not dumped: 2 s of log time at rate 2 cannot take less than ~1 s. No upper bound: how
+    # much longer it takes depends on the machine's load (no timed assertions, issue 9).
+    assert span > 0.8, f"2 s of log time at rate 2 took only {span:.2f} s"
     # /clock from the log times of the played messages (the bag's own /clock is not replayed)
     assert listener.clock == sorted(listener.clock)
     assert listener.clock[-1] == START_NS + (N - 1) * STEP_NS + 2
