@@ -20,7 +20,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 from car_tools.placement import describe as describe_placement
 from car_tools.placement import plan as plan_placement
@@ -95,21 +95,26 @@ def _progress(clock_ns: int | None, total: float, started: float) -> str:
 OWN_NODES = ("simulator", "controller", "planner", "recorder")
 #: Topics only a running simulator (or a bag being played) publishes.
 SIMULATOR_TOPICS = ("odom", "/clock", "drive_cmd")
-#: How long ``car run`` listens to the domain for another simulator before starting its own, s.
-#: DDS discovery of a running participant took 0.5-0.7 s on the loaded 2-core machine (issue 9);
-#: 1.5 s leaves margin, and is what every ROS run's start-up pays when the domain is free.
-GRAPH_CHECK_S = 1.5
+#: How long ``car run`` listens to the domain before it starts any node, s.
+GRAPH_CHECK_S = 1.0
+#: How long, in all, it listens before it starts its simulator, s: a new DDS participant can take
+#: up to Fast DDS's announcement period (3 s) to discover one already running (measured 0-1.7 s
+#: on the loaded 2-core machine, issue 9). The recorder, planner and controller start meanwhile
+#: (none of them publishes odom or /clock), so this costs little beyond their own start-up.
+DISCOVERY_S = 3.0
 _UNKNOWN = "_NODE_NAME_UNKNOWN_"
 
 
-def other_simulator(node: Any, seconds: float = GRAPH_CHECK_S) -> str | None:
-    """What of another run is on ``node``'s domain (a node named like ours, or a publisher of
-    ``odom``, ``/clock`` or ``drive_cmd``), listening up to ``seconds`` for discovery; None if nothing.
-    A publisher found before its node's name is known is waited on (up to 1 s) to name it."""
+def other_simulator(node: Any, seconds: float = GRAPH_CHECK_S, names: Sequence[str] = OWN_NODES,
+                    topics: Sequence[str] = SIMULATOR_TOPICS, exclude: Sequence[str] = ()) -> str | None:
+    """What of another run is on ``node``'s domain (a node called one of ``names``, or a publisher
+    of one of ``topics``; nodes in ``exclude`` are ours), listening up to ``seconds`` for
+    discovery; None if nothing. A publisher found before its node's name is known is waited on
+    (up to 1 s) to name it."""
     deadline = time.monotonic() + seconds
     found = None
     while True:
-        found = _graph_intruders(node) or found
+        found = _graph_intruders(node, names, topics, exclude) or found
         if found and _UNKNOWN not in found:
             return found
         if time.monotonic() >= deadline + (1.0 if found else 0.0):
@@ -117,23 +122,36 @@ def other_simulator(node: Any, seconds: float = GRAPH_CHECK_S) -> str | None:
         time.sleep(0.1)
 
 
-def _graph_intruders(node: Any) -> str | None:
-    own = node.get_fully_qualified_name()
-    names = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()
-                   if n in OWN_NODES and f"{ns.rstrip('/')}/{n}" != own)
+def _graph_intruders(node: Any, names: Sequence[str], topics: Sequence[str], exclude: Sequence[str]) -> str | None:
+    ours = {node.get_fully_qualified_name(), *exclude}
+    nodes = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()
+                   if n in names and f"{ns.rstrip('/')}/{n}" not in ours)
     publishers: dict[str, set[str]] = {}
     for topic, _ in node.get_topic_names_and_types():
-        if not any(topic == t or topic.endswith("/" + t.lstrip("/")) for t in SIMULATOR_TOPICS):
+        if not any(topic == t or topic.endswith("/" + t.lstrip("/")) for t in topics):
             continue
         for info in node.get_publishers_info_by_topic(topic):
             who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
-            if who != own:
+            if who not in ours:
                 publishers.setdefault(who, set()).add(topic)
-    if not names and not publishers:
+    if not nodes and not publishers:
         return None
     parts = [f"node {who} publishes {', '.join(sorted(publishers[who]))}" for who in sorted(publishers)]
-    parts += [f"node {who} is running" for who in names if who not in publishers]
+    parts += [f"node {who} is running" for who in nodes if who not in publishers]
     return "; ".join(parts)
+
+
+def _refusal(env: Mapping[str, str], intruder: str) -> ValueError:
+    return ValueError(f"another simulator is on ROS_DOMAIN_ID {env.get('ROS_DOMAIN_ID', '0')} ({intruder}): "
+                      "stop it, or run on a free domain with --domain-id N")
+
+
+def _remove_own_outputs(*paths: Path) -> None:
+    """Remove what a refused run created (its bag and logs)."""
+    import shutil
+
+    for path in paths:
+        shutil.rmtree(path, ignore_errors=True)
 
 
 def _first_failure(procs: ProcessGroup) -> tuple[str, int] | None:
@@ -224,10 +242,10 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
+        check_started = time.monotonic()
         intruder = other_simulator(node)
         if intruder:
-            raise ValueError(f"another simulator is on ROS_DOMAIN_ID {env.get('ROS_DOMAIN_ID', '0')} ({intruder}): "
-                             "stop it, or run on a free domain with --domain-id N")
+            raise _refusal(env, intruder)
         if not quiet:
             print(f"[car run] {mode}; {describe_placement(placement)}", file=sys.stderr, flush=True)
         started = time.monotonic()
@@ -237,6 +255,13 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                              + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
             procs.start_node("planner", planner_args(scenario))
             procs.start_node("controller", controller_args(scenario, mode))
+            # Still listening (our three nodes publish neither odom nor /clock) before our simulator.
+            intruder = other_simulator(node, max(0.0, DISCOVERY_S - (time.monotonic() - check_started)),
+                                       names=("simulator",), topics=("odom", "/clock"))
+            if intruder:
+                procs.stop_all()
+                _remove_own_outputs(bag_dir, log_dir)
+                raise _refusal(env, intruder)
             sim = procs.start_node("simulator", simulator_args(scenario, 2, mode))
             last = {"clock": None}
 

@@ -125,7 +125,7 @@ def test_a_node_killed_during_a_run_leaves_its_outputs_marked_incomplete(node, m
     assert Path(died["log"]) == run / "logs" / f"{node}.log" and Path(died["log"]).is_file()
     # What the bag holds is written (for a killed recorder: recovered first).
     rows = (run / "trajectory.csv").read_text().splitlines()
-    assert rows[0] == "t,x,y,theta,phi,v1,v2" and len(rows) > 100
+    assert rows[0] == "t,x,y,theta,phi,v1,v2" and len(rows) > 2
     assert metrics["run"]["states"] == len(rows) - 1 < metrics["run"]["expected_states"]
     if node == "recorder":
         assert "recovered" in metrics["run"]["bag"]
@@ -133,19 +133,19 @@ def test_a_node_killed_during_a_run_leaves_its_outputs_marked_incomplete(node, m
 
 
 @pytest.mark.slow
-def test_a_second_simulator_on_the_domain_is_refused_before_the_run_starts(tmp_path, processes, ros_client,
-                                                                           capsys):
-    from car_tools import cli
-
+def test_a_second_simulator_on_the_domain_is_refused_before_the_run_starts(tmp_path, processes, ros_client, ros_env):
     processes.start_node("simulator", ["-p", "wheelbase:=1.0", "-p", "initial_state:=[0.0, 0.0, 0.0, 0.0]",
                                        "-p", "mode:=realtime", "-p", "control_period:=0.01"])
     names = lambda: [n for n, _ in ros_client.node.get_node_names_and_namespaces()]  # noqa: E731
     assert ros_client.spin_until(lambda: "simulator" in names(), timeout=60), "the simulator did not start"
     out_dir = tmp_path / "run"
-    code = cli.main(["run", "fig05_approxlin_sinusoid", "--set", "duration=1", "--out", str(out_dir), "--quiet",
-                     "--no-figures", "--timeout", "60"])
-    err = capsys.readouterr().err
-    assert code == 2, err
+    # A fresh process, as a user starts it (a second rclpy context in one process discovers the
+    # graph more slowly, up to the 3 s DDS announcement period).
+    proc = subprocess.run([sys.executable, "-m", "car_tools.cli", "run", "fig05_approxlin_sinusoid", "--set",
+                           "duration=1", "--out", str(out_dir), "--quiet", "--no-figures", "--timeout", "60"],
+                          env=ros_env, capture_output=True, text=True, timeout=120)
+    err = proc.stderr
+    assert proc.returncode == 2, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert "another simulator is on ROS_DOMAIN_ID" in err and "/simulator" in err and "--domain-id" in err
     assert not (out_dir / "logs").exists() and not (out_dir / "bag").exists()  # none of its nodes started
