@@ -44,6 +44,7 @@ def read_csv(path: Path) -> np.ndarray:
 CASES = [(name, "auto") for name in CHAPTER] + [("fig05_approxlin_sinusoid", "none")]
 
 
+@pytest.mark.slow  # 12-50 s each on the loaded 2-core machine
 @pytest.mark.parametrize("name,placement", CASES)
 def test_ros_lockstep_run_equals_headless_run(name, placement, tmp_path, ros_domain_id):
     overrides = [] if name in FULL else ["duration=4.0"]
