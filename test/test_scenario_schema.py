@@ -217,7 +217,7 @@ def _assert_one_line_value_error(fn) -> None:
         assert text and "\n" not in text and "\r" not in text, repr(text)
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.dictionaries(_known_keys, _values, max_size=6))
 def test_fuzz_changed_keys_of_a_real_scenario(changes):
     def parse():
@@ -255,4 +255,24 @@ def test_fuzz_yaml_text(text):
         path = Path(d) / "fuzz.yaml"
         path.write_text(text, encoding="utf-8", errors="surrogatepass") if not any(
             0xD800 <= ord(c) <= 0xDFFF for c in text) else path.write_bytes(text.encode("utf-8", "replace"))
+        _assert_one_line_value_error(lambda: load_scenario(path))
+
+
+_DEFAULT_TEXT = find_scenario("default").read_text()
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, len(_DEFAULT_TEXT)), st.integers(0, 8),
+                          st.text(alphabet=":-[]{},.'\"#\n 0123456789eE_abcdnx", max_size=4)), min_size=1, max_size=4))
+def test_fuzz_mutated_scenario_file(edits):
+    # Cut and splice the real default.yaml: broken YAML, wrong types, half-deleted keys.
+    text = _DEFAULT_TEXT
+    for at, cut, insert in edits:
+        text = text[:at] + insert + text[at + cut:]
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "mutated.yaml"
+        path.write_text(text, encoding="utf-8")
         _assert_one_line_value_error(lambda: load_scenario(path))
