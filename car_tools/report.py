@@ -195,7 +195,13 @@ def load_run(path: Path) -> tuple[dict[str, np.ndarray], Any, Path]:
     if path.suffix == ".mcap" or (path.is_dir() and (any(path.glob("*.mcap")) or (path / "metadata.yaml").is_file())):
         from car_sim.bag.export import trajectory_from_bag
 
-        arrays = {k: np.asarray(v, dtype=float) for k, v in trajectory_from_bag(path).items()}
+        try:
+            arrays = {k: np.asarray(v, dtype=float) for k, v in trajectory_from_bag(path).items()}
+        except ValueError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a damaged bag: one line, not the reader's traceback
+            raise ValueError(f"{path}: cannot read the bag ({type(exc).__name__}: {' '.join(str(exc).split())}); "
+                             "if its recorder was killed, try car bag recover") from None
         scenario_file = _bag_scenario(path)
         scenario = load_run_scenario(scenario_file) if scenario_file else None
         folder = path.parent if path.suffix == ".mcap" else path

@@ -58,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.headless and importlib.util.find_spec("car_tools.ros_run") is None:
         print("car run: ROS runs are not available yet (car_tools/ros_run.py is missing); use --headless")
         return 2
+    _check_ros_options(args)
     prepare_out_dir(out_dir, force=args.force)
     start = time.perf_counter()
     if args.headless:
@@ -83,6 +84,18 @@ def run(args: argparse.Namespace) -> int:
     if metrics:
         print(f"  {summary_line(metrics)}")
     return 0
+
+
+#: Valid ROS_DOMAIN_ID values (Fast DDS on Linux: ports must stay below 65536).
+DOMAIN_IDS = range(0, 233)
+
+
+def _check_ros_options(args: argparse.Namespace) -> None:
+    """Refuse ROS options that would only fail once processes run (one line, exit code 2)."""
+    if args.domain_id is not None and args.domain_id not in DOMAIN_IDS:
+        raise ValueError(f"--domain-id must be in [0, 232], got {args.domain_id}")
+    if args.timeout is not None and not (args.timeout > 0 and args.timeout < float("inf")):
+        raise ValueError(f"--timeout must be > 0 s, got {args.timeout}")
 
 
 def _read_metrics(out_dir: Path) -> dict | None:

@@ -125,3 +125,16 @@ def test_report_keeps_what_it_did_not_compute(tmp_path, capsys):
     assert again["note"] == "added by hand"
     assert again["final_error"] == first["final_error"]
     assert set(first["files"]) <= set(again["files"])
+
+
+@pytest.mark.parametrize("content", [b"", b"garbage", b"\x89MCAP0\r\n" + b"\x01" * 40])
+def test_report_of_a_damaged_bag_is_one_line(content, tmp_path, capsys):
+    scenario = parse_scenario(GOAL_SCENARIO)
+    run = tmp_path / "run"
+    write_run_outputs(run, _arrays(), scenario, figures=False)
+    (run / "trajectory.csv").unlink()
+    (run / "bag").mkdir()
+    (run / "bag" / "bag_0.mcap").write_bytes(content)
+    assert cli.main(["report", str(run / "bag" / "bag_0.mcap"), "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
