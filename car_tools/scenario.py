@@ -535,7 +535,8 @@ def parse_scenario(data: Any, default_name: str = "scenario") -> Scenario:
     clean = check_scenario_data(data)
     name = clean.get("name", default_name)
     if NAME_PATTERN.fullmatch(str(name)) is None:
-        raise _fail("name", SCHEMA["name"].valid, name)
+        raise ValueError(f"scenario: name (here from the file name) must be {SCHEMA['name'].valid}, got "
+                         f"{_short(name)}; add a name: key")
     vehicle = _vehicle(clean["vehicle"])
     if "initial_chained" in clean:
         initial = from_chained(*clean["initial_chained"], vehicle.wheelbase)
