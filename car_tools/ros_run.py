@@ -141,6 +141,12 @@ def _graph_intruders(node: Any, names: Sequence[str], topics: Sequence[str], exc
     return "; ".join(parts)
 
 
+def _second_simulator(node: Any) -> str | None:
+    """The nodes named simulator when there is more than ours (one started during the run), else None."""
+    found = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces() if n == "simulator")
+    return ", ".join(found) if len(found) > 1 else None
+
+
 def _refusal(env: Mapping[str, str], intruder: str) -> ValueError:
     return ValueError(f"another simulator is on ROS_DOMAIN_ID {env.get('ROS_DOMAIN_ID', '0')} ({intruder}): "
                       "stop it, or run on a free domain with --domain-id N")
@@ -273,7 +279,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                             last["clock"] = int(round(float(values["sim_time"]) * 1e9))
 
             node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
-            next_print = time.monotonic() + 1.0
+            next_print = next_graph_check = time.monotonic() + 1.0
             while sim.poll() is None:
                 executor.spin_once(timeout_sec=0.2)
                 died = _first_failure(procs)
@@ -281,6 +287,12 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                     failure = {"node": died[0], **describe_exit(died[1])}
                     break
                 now = time.monotonic()
+                if now >= next_graph_check:
+                    joined = _second_simulator(node)
+                    if joined:
+                        failure = {"node": None, "joined": joined}
+                        break
+                    next_graph_check = now + 1.0
                 if now - started > timeout:
                     failure = {"node": None, "timeout_s": timeout}
                     break
@@ -318,6 +330,9 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
 
 def _failure_text(failure: Mapping[str, Any]) -> str:
     """One line: which node died and how, and where its log is."""
+    if failure.get("joined"):
+        return (f"another simulator joined the domain during the run ({failure['joined']}), so the bag would mix "
+                "two cars: stop it, or run on a free domain with --domain-id N")
     if failure["node"] is None:
         return f"the run did not finish within {failure['timeout_s']:.0f} s of wall time (--timeout)"
     how = f"killed by {failure['signal']}" if failure.get("signal") else f"exit code {failure['exit_code']}"

@@ -81,9 +81,10 @@ def _pids_of(marker: str, module: str) -> list[int]:
     return pids
 
 
-def _run_and_kill(node_module: str, tmp_path, ros_env) -> tuple[int, str, Path]:
+def _run_and_kill(node_module: str, tmp_path, ros_env, fault=None) -> tuple[int, str, Path]:
     """Start ``car run fig34_nonsmooth_tv_I`` (60 s of sim time), SIGKILL one node once the bag
-    has been growing for a few seconds; returns (exit code, output, run folder)."""
+    has been growing for a few seconds (or call ``fault()`` instead); returns (exit code, output,
+    run folder)."""
     marker = uuid.uuid4().hex
     env = dict(ros_env, CAR_TEST_MARKER=marker)
     out_dir = tmp_path / "run"
@@ -95,10 +96,13 @@ def _run_and_kill(node_module: str, tmp_path, ros_env) -> tuple[int, str, Path]:
         while not list((out_dir / "bag").glob("*.mcap")) and time.monotonic() < deadline:
             time.sleep(0.1)
         time.sleep(4.0)  # a few chunks of the bag are on disk (max_chunk_interval 1 s)
-        victims = _pids_of(marker, node_module)
-        assert victims, f"no {node_module} process found"
-        for pid in victims:
-            os.kill(pid, signal.SIGKILL)
+        if fault is not None:
+            fault()
+        else:
+            victims = _pids_of(marker, node_module)
+            assert victims, f"no {node_module} process found"
+            for pid in victims:
+                os.kill(pid, signal.SIGKILL)
         out, _ = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
@@ -149,3 +153,18 @@ def test_a_second_simulator_on_the_domain_is_refused_before_the_run_starts(tmp_p
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert "another simulator is on ROS_DOMAIN_ID" in err and "/simulator" in err and "--domain-id" in err
     assert not (out_dir / "logs").exists() and not (out_dir / "bag").exists()  # none of its nodes started
+
+
+@pytest.mark.slow
+def test_a_simulator_joining_during_a_run_ends_it_marked_incomplete(tmp_path, ros_env, processes):
+    import json
+
+    def start_intruder():
+        processes.start_node("simulator", ["-p", "wheelbase:=1.0", "-p", "initial_state:=[5.0, 5.0, 0.0, 0.0]",
+                                           "-p", "mode:=realtime", "-p", "control_period:=0.01"], name="intruder")
+
+    code, out, run = _run_and_kill("", tmp_path, ros_env, fault=start_intruder)
+    assert code == 1 and "Traceback" not in out, out
+    assert "another simulator joined the domain during the run" in out, out
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["run"]["complete"] is False and "/simulator" in metrics["run"]["died"]["joined"]
