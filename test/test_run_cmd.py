@@ -81,6 +81,10 @@ def _pids_of(marker: str, module: str) -> list[int]:
     return pids
 
 
+def _bag_bytes(folder: Path) -> int:
+    return sum(p.stat().st_size for p in folder.glob("*.mcap")) if folder.is_dir() else 0
+
+
 def _run_and_kill(node_module: str, tmp_path, ros_env, fault=None) -> tuple[int, str, Path]:
     """Start ``car run fig34_nonsmooth_tv_I`` (60 s of sim time), SIGKILL one node once the bag
     has been growing for a few seconds (or call ``fault()`` instead); returns (exit code, output,
@@ -92,10 +96,11 @@ def _run_and_kill(node_module: str, tmp_path, ros_env, fault=None) -> tuple[int,
                              str(out_dir), "--quiet", "--no-figures"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     try:
-        deadline = time.monotonic() + 60
-        while not list((out_dir / "bag").glob("*.mcap")) and time.monotonic() < deadline:
+        # Until the loop has been stepping for a while: some chunks of states are in the bag.
+        deadline = time.monotonic() + 90
+        while _bag_bytes(out_dir / "bag") < 256 * 1024 and time.monotonic() < deadline:
             time.sleep(0.1)
-        time.sleep(4.0)  # a few chunks of the bag are on disk (max_chunk_interval 1 s)
+        time.sleep(2.0)
         if fault is not None:
             fault()
         else:
