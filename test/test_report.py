@@ -111,3 +111,30 @@ def test_report_without_a_scenario_reports_the_inputs(tmp_path, capsys):
 
 def test_report_refuses_other_paths(tmp_path):
     assert cli.main(["report", str(tmp_path)]) == 2
+
+
+def test_report_keeps_what_it_did_not_compute(tmp_path, capsys):
+    # Issue 9, finding 3: car report RUN_DIR rewrote metrics.json without its run block.
+    run = tmp_path / "run"
+    extra = {"runner": "ros", "complete": False, "incomplete": "controller died", "wall_time_s": 3.5}
+    first = write_run_outputs(run, _arrays(), parse_scenario(GOAL_SCENARIO), figures=False, extra=extra)
+    (run / "metrics.json").write_text(json.dumps({**first, "note": "added by hand"}))
+    assert cli.main(["report", str(run), "--no-figures"]) == 0
+    again = json.loads((run / "metrics.json").read_text())
+    assert again["run"] == extra
+    assert again["note"] == "added by hand"
+    assert again["final_error"] == first["final_error"]
+    assert set(first["files"]) <= set(again["files"])
+
+
+@pytest.mark.parametrize("content", [b"", b"garbage", b"\x89MCAP0\r\n" + b"\x01" * 40])
+def test_report_of_a_damaged_bag_is_one_line(content, tmp_path, capsys):
+    scenario = parse_scenario(GOAL_SCENARIO)
+    run = tmp_path / "run"
+    write_run_outputs(run, _arrays(), scenario, figures=False)
+    (run / "trajectory.csv").unlink()
+    (run / "bag").mkdir()
+    (run / "bag" / "bag_0.mcap").write_bytes(content)
+    assert cli.main(["report", str(run / "bag" / "bag_0.mcap"), "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
