@@ -42,23 +42,30 @@ class SubscriptionPoller:
         for s in self.subscriptions:
             ws.add_subscription(s.handle)
         ws.wait(int(timeout_sec * 1e9))
-        handled = 0
         ready = set(ws.get_ready_entities("subscription"))
-        for sub in self.subscriptions:  # in the given order: callers put what must go first, first
-            if sub.handle.pointer not in ready:
-                continue
-            with_info = sub._callback_type is Subscription.CallbackType.WithMessageInfo
-            while True:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    break
-                if with_info:
-                    sub.callback(taken[0], taken[1])
-                else:
-                    sub.callback(taken[0])
-                handled += 1
-        return handled
+        # in the given order: callers put what must go first, first
+        return sum(self._drain(sub) for sub in self.subscriptions if sub.handle.pointer in ready)
+
+    def take_pending(self) -> int:
+        """Handle every message already queued on the subscriptions, without waiting (no wait
+        set: one take per subscription when nothing is there); returns how many were handled."""
+        return sum(self._drain(sub) for sub in self.subscriptions)
+
+    @staticmethod
+    def _drain(sub) -> int:
+        """Take and dispatch the messages queued on ``sub`` until it is empty."""
+        with_info = sub._callback_type is Subscription.CallbackType.WithMessageInfo
+        handled = 0
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return handled
+            if with_info:
+                sub.callback(taken[0], taken[1])
+            else:
+                sub.callback(taken[0])
+            handled += 1
 
 
 def spin_until(node, executor, poller: SubscriptionPoller | None, done, hot: bool = True,

@@ -42,13 +42,17 @@ from car_sim.node_params import Param, declare, finite_list, non_negative, one_o
 from car_sim.ros_messages import (NON_FINITE, REAR_WHEEL, STEERING, STREAM_QOS, ns_to_time, parse_drive_fields,
                                   time_to_ns)
 from car_sim.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder, decode_joint_state
-from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore
+from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore, TickClock, TickStats, WakeMargin
 from car_sim.vehicle import (ActuatorOptions, DriveCommand, steering_for_yaw_rate, NoiseOptions, Vehicle, VehicleConfig,
                              REALISTIC_ACTUATORS, REALISTIC_NOISE)
 
 INF = math.inf
-#: Realtime: the last part of each period is waited by spinning on the clock, not sleeping (s).
-SPIN_MARGIN = 0.0015
+#: Realtime: timers and services (the executor) are served this often, in the slack between ticks (wall s)...
+SERVICE_PERIOD = 0.02
+#: ...and at the latest this long after they were due, even when no tick leaves them room (wall s).
+SERVICE_MAX_DELAY = 0.5
+#: Realtime: at most one overrun warning per this many wall seconds (all are counted).
+OVERRUN_LOG_PERIOD = 1.0
 
 
 def _limit(x) -> bool:
@@ -72,7 +76,7 @@ PARAMETERS = [
           lambda x: isinstance(x, float) and 0 < x <= 100),
     Param("republish_period", 0.2, "Lockstep: re-publish the state while waiting for a command, wall s.",
           "> 0 s", positive),
-    Param("wait_for_subscribers", 0, "Lockstep: before t=0, wait until odom, joint_states and /clock have this "
+    Param("wait_for_subscribers", 0, "Before t=0, wait until odom, joint_states and /clock have this "
           "many subscribers each, drive_cmd a publisher, and drive_cmd this many subscribers counting the "
           "simulator itself (so a recorder is listening to the commands too).",
           "an integer >= 0", lambda x: isinstance(x, int) and x >= 0),
@@ -141,8 +145,6 @@ class SimulatorNode(Node):
         self.end_ns = int(round(self.p["duration"] * 1e9))
         self.wheel_rate_per_speed = 1.0 / config.wheel_radius
         self.finished = False
-        self.overruns = 0  # realtime ticks that came later than one period
-        self.tick_walls: list[float] = []  # realtime: wall time of every tick, s
 
         reliable = STREAM_QOS
         self.odom_pub = self.create_publisher(Odometry, "odom", reliable)
@@ -151,8 +153,9 @@ class SimulatorNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # Raw: the hot path reads the fields straight from the CDR (car_sim.state_wire).
         self.drive_sub = self.create_subscription(JointState, "drive_cmd", self.on_drive_cmd, reliable, raw=True)
-        self.create_subscription(TwistStamped, "cmd_vel", self.on_cmd_vel, 10)
-        self.create_subscription(PoseWithCovarianceStamped, "initialpose", self.on_initial_pose, 10)
+        self.cmd_vel_sub = self.create_subscription(TwistStamped, "cmd_vel", self.on_cmd_vel, 10)
+        self.initial_pose_sub = self.create_subscription(PoseWithCovarianceStamped, "initialpose",
+                                                         self.on_initial_pose, 10)
         self.create_timer(1.0, self.publish_diagnostics)
 
         self._last_publish_wall = 0.0
@@ -163,10 +166,12 @@ class SimulatorNode(Node):
         self._clock_wire = ClockEncoder()
         self._started = False
         self.tick_period = self.core.period / self.p["real_time_factor"]  # wall s per step (realtime)
-        if self.p["mode"] == REALTIME:
-            self._started = True
-            self.publish_state()
-        else:
+        # Realtime: deadlines and overruns, tick statistics in bounded memory, CPU use.
+        self.tick_clock = TickClock(self.tick_period, 0.0)
+        self.tick_stats = TickStats(self.tick_period)
+        self._loop_start: tuple[float, float] | None = None   # (wall s, process CPU s) at t=0
+        self._last_overrun_log = -math.inf
+        if self.p["mode"] == LOCKSTEP:
             self.create_timer(self.p["republish_period"], self.on_republish)
         self.get_logger().info(
             f"simulator: {config.model}, l={config.wheelbase} m, mode={self.p['mode']}, "
@@ -198,6 +203,7 @@ class SimulatorNode(Node):
         values = {"mode": c.mode, "sim_time": f"{c.time_ns * 1e-9:.9f}", "steps": str(c.steps),
                   "accepted_commands": str(c.accepted), "dropped_commands": str(sum(c.dropped.values())),
                   "watchdog_trips": str(c.watchdog.trips), "realtime_overruns": str(self.overruns)}
+        values.update(self._realtime_values())
         values.update({f"dropped_{k}": str(v) for k, v in sorted(c.dropped.items())})
         values.update({f"guard_{k}": str(v) for k, v in sorted(c.vehicle.guards.items())})
         if c.vehicle.guards:
@@ -236,14 +242,61 @@ class SimulatorNode(Node):
         self.publish_state()
 
     # -- realtime -------------------------------------------------------------------------------
-    def on_realtime_tick(self) -> None:
+    @property
+    def overruns(self) -> int:
+        """Realtime ticks that came more than one period late."""
+        return self.tick_clock.overruns
+
+    def _realtime_values(self) -> dict[str, str]:
+        if self.core.mode != REALTIME:
+            return {}
+        c = self.core
+        last = "" if c.command_time_ns is None else f"{c.command_time_ns * 1e-9:.9f}"
+        return {"realtime_skipped_ticks": str(self.tick_clock.skipped_ticks),
+                "realtime_max_late_ms": f"{self.tick_clock.max_late_s * 1e3:.3f}",
+                "last_command_sim_time": last}
+
+    def start_realtime(self, now_s: float) -> None:
+        """Publish the state at t=0 and schedule the first step one tick period later."""
+        self._started = True
+        self.tick_clock = TickClock(self.tick_period, now_s + self.tick_period)
+        self._loop_start = (now_s, time.process_time())
+        self.publish_state()
+
+    def on_realtime_tick(self, now_s: float) -> None:
+        """The due tick: step one period with the latest command (taken before this call)."""
         if self.finished:
             return
+        late = self.tick_clock.ticked(now_s)
+        self.tick_stats.add(now_s)
+        if late > self.tick_period:
+            self._report_overrun(now_s, late)
         if self.end_ns and self.core.time_ns >= self.end_ns:
             self.finish()
             return
         self.core.advance()
         self.publish_state()
+
+    def _report_overrun(self, now_s: float, late_s: float) -> None:
+        if now_s - self._last_overrun_log < OVERRUN_LOG_PERIOD:
+            return
+        self._last_overrun_log = now_s
+        self.get_logger().warning(
+            f"realtime overrun: a tick came {late_s * 1e3:.1f} ms late at t={self.core.time_ns * 1e-9:.3f} s; "
+            f"missed ticks are skipped, not caught up ({self.tick_clock.overruns} overruns, "
+            f"{self.tick_clock.skipped_ticks} ticks skipped so far)")
+
+    def realtime_summary(self) -> str:
+        """Rate, period jitter, overruns and CPU of the realtime loop so far (one line)."""
+        st, clock = self.tick_stats, self.tick_clock
+        cpu = ""
+        if self._loop_start is not None:
+            wall = time.monotonic() - self._loop_start[0]
+            used = time.process_time() - self._loop_start[1]
+            cpu = f", CPU {100 * used / wall:.1f} % of one core ({used:.2f} s in {wall:.2f} s)" if wall > 0 else ""
+        return (f"realtime: {st.count} ticks, rate {st.rate_hz():.3f} Hz, period jitter p99 "
+                f"{st.quantile_s(0.99) * 1e3:.3f} ms, max {st.max_error_s * 1e3:.3f} ms, overruns {clock.overruns} "
+                f"({clock.skipped_ticks} ticks skipped){cpu} (statistics after the first second)")
 
     # -- inputs ---------------------------------------------------------------------------------
     def on_drive_cmd(self, data: bytes) -> None:
@@ -298,15 +351,56 @@ class SimulatorNode(Node):
                                f"in {wall:.3f} s wall ({rate:.1f} steps/s)")
         # Realtime statistics over the steady state: the first second (DDS matching, first
         # deliveries to new readers) is left out, and said so.
-        ticks = [w for w in self.tick_walls if w - self.tick_walls[0] >= 1.0] if self.tick_walls else []
-        if len(ticks) > 2:
-            periods = sorted(abs(b - a - self.tick_period) for a, b in zip(ticks, ticks[1:]))
-            p99 = periods[min(len(periods) - 1, int(0.99 * len(periods)))]
-            span = ticks[-1] - ticks[0]
-            self.get_logger().info(
-                f"realtime: {len(ticks)} ticks, rate {(len(ticks) - 1) / span:.3f} Hz, "
-                f"period jitter p99 {p99 * 1e3:.3f} ms, max {periods[-1] * 1e3:.3f} ms, "
-                f"overruns {self.overruns} (statistics after the first second)")
+        if self.core.mode == REALTIME and self.tick_stats.count > 2:
+            self.get_logger().info(self.realtime_summary())
+
+
+def run_realtime(node: SimulatorNode, executor, inputs: SubscriptionPoller) -> None:
+    """The realtime loop: one step per tick period of wall time, at every period and rate.
+
+    Before each step every command already queued (drive_cmd, cmd_vel, initialpose) is taken, so
+    a tick uses all that arrived before it. Between ticks the loop blocks on those inputs (a
+    wait set, handling each as it comes) until a margin before the deadline and spins on the
+    clock only for that margin: the measured 98th percentile of how late a wait wakes
+    (:class:`car_sim.stepper.WakeMargin`; ~0.1-0.3 ms here with Fast DDS). Timers and services (the executor) run every
+    ``SERVICE_PERIOD`` where the slack before the next tick holds their measured cost, and at
+    the latest ``SERVICE_MAX_DELAY`` after they were due. A tick period shorter than a step
+    takes is an overrun every tick: the loop then steps as fast as it can, still taking inputs
+    before each step.
+    """
+    while not node._started:  # wait_for_subscribers, as in lockstep (0: start at once)
+        if node._subscribers_ready():
+            node.start_realtime(time.monotonic())
+            break
+        executor.spin_once(timeout_sec=0.05)
+    clock = node.tick_clock
+    margin = WakeMargin()
+    service_due = time.monotonic()
+    service_cost = 0.0  # an upper estimate of one executor pass, s
+    while node.context.ok() and not node.finished:
+        now = time.monotonic()
+        remaining = clock.remaining(now)
+        if now >= service_due and (remaining > service_cost + margin.value_s
+                                   or now >= service_due + SERVICE_MAX_DELAY):
+            executor.spin_once(timeout_sec=0)
+            cost = time.monotonic() - now
+            service_cost = max(cost, 0.95 * service_cost + 0.05 * cost)
+            service_due = now + SERVICE_PERIOD
+        elif remaining <= 0:
+            inputs.take_pending()
+            node.on_realtime_tick(now)
+        elif remaining > margin.value_s:
+            timeout = min(remaining - margin.value_s, 0.1)
+            if inputs.poll(timeout, service=False) == 0:  # timed out: learn how late it woke
+                margin.observe(time.monotonic() - now - timeout)
+        # else: spin on the clock for the margin (a blocking wait would wake too late)
+
+
+def _linger(node: SimulatorNode, executor, seconds: float = 0.5) -> None:
+    """After the last state: give reliable subscribers (the recorder) a moment to take it."""
+    end = time.monotonic() + seconds
+    while node.context.ok() and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -315,49 +409,39 @@ def main(argv: list[str] | None = None) -> int:
         return code
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
-    poller = SubscriptionPoller(node, [node.drive_sub], executor)
     freeze_heap()
-    lockstep = node.core.mode == LOCKSTEP
-    next_tick = time.monotonic() + node.tick_period
     try:
-        linger_until = None
-        while rclpy.ok():
-            if lockstep and node._started and not node.finished:
-                poller.poll(0.05)  # the hot path: wait for the drive_cmd answering the state
-            elif not lockstep and not node.finished:
-                # Realtime: step on wall-clock deadlines (k * period), serving callbacks between.
-                now = time.monotonic()
-                if now >= next_tick:
-                    node.tick_walls.append(now)
-                    node.on_realtime_tick()
-                    next_tick += node.tick_period
-                    if now - next_tick > node.tick_period:  # overrun: skip, do not burst
-                        node.overruns += 1
-                        next_tick = now + node.tick_period
+        if node.core.mode == REALTIME:
+            subs = [node.drive_sub, node.cmd_vel_sub, node.initial_pose_sub]
+            run_realtime(node, executor, SubscriptionPoller(node, subs, executor))
+        else:
+            poller = SubscriptionPoller(node, [node.drive_sub], executor)
+            while node.context.ok() and not node.finished:
+                if node._started:
+                    poller.poll(0.05)  # the hot path: wait for the drive_cmd answering the state
                 else:
-                    # Serve timers and services only with slack before the deadline, so that
-                    # work never delays a tick; otherwise wait on drive_cmd alone.
-                    remaining = next_tick - now
-                    if remaining > SPIN_MARGIN:
-                        poller.poll(min(remaining - SPIN_MARGIN, 0.1), service=remaining > 0.004)
-                    # else: spin on the clock for the last SPIN_MARGIN, wake-up latency would miss it
-            else:
-                executor.spin_once(timeout_sec=0.1)
-            if node.finished:
-                # Give reliable subscribers (the recorder) a moment to take the last messages.
-                linger_until = linger_until or time.monotonic() + 0.5
-                if time.monotonic() >= linger_until:
-                    break
-    except KeyboardInterrupt:
-        pass
+                    executor.spin_once(timeout_sec=0.1)
+        if node.finished:
+            _linger(node, executor)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        _stopped(node)
     except Exception as exc:  # noqa: BLE001 - never die silently
+        if not node.context.ok():  # SIGINT shut the context down under a publish: a clean stop
+            _stopped(node)
+            return 0
         print(f"simulator: error: {exc}", file=sys.stderr)
         return 1
     finally:
-        if node is not None:
-            node.destroy_node()
+        node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _stopped(node: SimulatorNode) -> None:
+    """Stopped by a signal: say where, with the realtime statistics so far."""
+    summary = f"; {node.realtime_summary()}" if node.core.mode == REALTIME and node._started else ""
+    print(f"simulator: stopped at t={node.core.time_ns * 1e-9:.6f} s after {node.core.steps} steps{summary}",
+          file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -109,3 +109,117 @@ class SimulatorCore:
         self.vehicle.reset(state)
         self.command = STOP
         self.command_time_ns = None
+
+
+# -- realtime scheduling ----------------------------------------------------------------------
+class TickClock:
+    """Wall-clock deadlines of the realtime loop (pure: the caller passes ``now``, in s).
+
+    Tick k is due at ``start + k * period``. A tick at most one period late keeps the phase (the
+    next is due one period after this one's deadline); a later one (the process was stalled or
+    starved) is an *overrun*: the ticks it missed are skipped, not run in a burst, and the
+    schedule restarts one period after ``now``. Sim time therefore falls behind the wall clock by
+    the stall instead of catching up.
+    """
+
+    def __init__(self, period_s: float, start_s: float):
+        if not period_s > 0:
+            raise ValueError(f"tick period must be > 0 s, got {period_s!r}")
+        self.period_s = float(period_s)
+        self.next_s = float(start_s)
+        self.overruns = 0        # ticks that came more than one period late
+        self.skipped_ticks = 0   # deadlines dropped by those overruns
+        self.max_late_s = 0.0    # the worst lateness of a tick
+
+    def due(self, now_s: float) -> bool:
+        return now_s >= self.next_s
+
+    def remaining(self, now_s: float) -> float:
+        """Seconds until the next tick is due (<= 0: due)."""
+        return self.next_s - now_s
+
+    def ticked(self, now_s: float) -> float:
+        """Record that the due tick ran at ``now_s``; returns how late it was (s)."""
+        late = now_s - self.next_s
+        self.max_late_s = max(self.max_late_s, late)
+        if late > self.period_s:
+            self.overruns += 1
+            self.skipped_ticks += int(late // self.period_s)
+            self.next_s = now_s + self.period_s
+        else:
+            self.next_s += self.period_s
+        return late
+
+
+class TickStats:
+    """Streaming statistics of realtime tick times in bounded memory.
+
+    The period error ``|interval - period|`` goes into a histogram of ``resolution_s`` bins up to
+    ``range_s`` (beyond: one overflow bin and the maximum), so the memory is fixed however long
+    the run. Ticks during the first ``warmup_s`` (DDS matching, first deliveries) are left out.
+    """
+
+    def __init__(self, period_s: float, warmup_s: float = 1.0, resolution_s: float = 1e-6, range_s: float = 0.05):
+        self.period_s = float(period_s)
+        self.warmup_s = float(warmup_s)
+        self.resolution_s = float(resolution_s)
+        self.bins = [0] * (int(range_s / resolution_s) + 1)  # fixed size; the last bin is the overflow
+        self.first_s: float | None = None  # first tick ever
+        self.start_s: float | None = None  # first tick after the warm-up
+        self.last_s: float | None = None
+        self.count = 0                     # ticks after the warm-up
+        self.max_error_s = 0.0
+
+    def add(self, tick_s: float) -> None:
+        if self.first_s is None:
+            self.first_s = tick_s
+        if tick_s - self.first_s < self.warmup_s:
+            return
+        if self.start_s is None:
+            self.start_s = tick_s
+        else:
+            error = abs(tick_s - self.last_s - self.period_s)
+            self.max_error_s = max(self.max_error_s, error)
+            self.bins[min(len(self.bins) - 1, int(error / self.resolution_s))] += 1
+        self.last_s = tick_s
+        self.count += 1
+
+    def rate_hz(self) -> float:
+        span = (self.last_s - self.start_s) if self.count > 1 else 0.0
+        return (self.count - 1) / span if span > 0 else 0.0
+
+    def quantile_s(self, q: float) -> float:
+        """The ``q`` quantile of the period error (upper edge of its bin; the maximum if it overflowed)."""
+        n = self.count - 1
+        if n <= 0:
+            return 0.0
+        rank = min(n, max(1, math.ceil(q * n)))
+        seen = 0
+        for i, c in enumerate(self.bins):
+            seen += c
+            if seen >= rank:
+                return self.max_error_s if i == len(self.bins) - 1 else min(self.max_error_s, (i + 1) * self.resolution_s)
+        return self.max_error_s
+
+
+class WakeMargin:
+    """How early a blocking wait must end to wake before a deadline: a streaming estimate of the
+    ``quantile`` of the wake-up overshoot (how long after its timeout a wait returns), kept in
+    ``[low_s, high_s]`` (pure; constant memory). The loop spins on the clock for the margin only,
+    so on an idle machine it spins little, and on a loaded one as much as punctual ticks need.
+    """
+
+    def __init__(self, initial_s: float = 0.0002, quantile: float = 0.9, step_s: float = 1e-5,
+                 low_s: float = 5e-5, high_s: float = 0.0005):
+        self.value_s = float(initial_s)
+        self.quantile = float(quantile)
+        self.step_s = float(step_s)
+        self.low_s, self.high_s = float(low_s), float(high_s)
+
+    def observe(self, overshoot_s: float) -> None:
+        """A wait that timed out returned ``overshoot_s`` after its timeout."""
+        if overshoot_s > self.value_s:
+            self.value_s += self.step_s * self.quantile
+        else:
+            self.value_s -= self.step_s * (1.0 - self.quantile)
+        self.value_s = min(self.high_s, max(self.low_s, self.value_s))

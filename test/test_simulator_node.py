@@ -182,3 +182,63 @@ def test_cmd_vel_yaw_rate_becomes_a_steering_set_point(processes, ros_client):
 
     ros_client.node.create_timer(0.02, send)
     assert ros_client.spin_until(lambda: len(yaw_rates) > 20 and abs(yaw_rates[-1] - 0.5) < 1e-9, 30.0), yaw_rates[-5:]
+
+
+# -- realtime at every period and rate (issue 9, finding 1) ---------------------------------------
+REALTIME_RATES = [
+    pytest.param(0.001, 1.0, id="1kHz-default-period"),
+    pytest.param(0.0002, 1.0, id="5kHz-short-period"),
+    pytest.param(0.01, 20.0, id="100Hz-x20"),
+    pytest.param(0.001, 100.0, id="1kHz-x100"),
+    pytest.param(1.0, 1.0, id="1Hz-long-period", marks=pytest.mark.slow),
+]
+
+
+@pytest.mark.parametrize("period,rate", REALTIME_RATES)
+def test_realtime_reads_commands_poses_and_publishes_diagnostics_at_every_period(processes, ros_client,
+                                                                                  period, rate):
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", f"control_period:={period}",
+                                       "-p", f"real_time_factor:={rate}", "-p", "cmd_timeout:=2.0"])
+    log = OdomLog(ros_client)
+    diag = Diagnostics(ros_client)
+    pub = ros_client.node.create_publisher(JointState, "drive_cmd", RELIABLE)
+    ros_client.node.create_timer(0.02, lambda: pub.publish(make_drive_cmd(0, 1.0, 0.0)))
+    assert ros_client.spin_until(lambda: any(p[0] > 0.0 for p in log.poses.values()), 30.0), \
+        "drive_cmd was never applied: the car did not move"
+    assert ros_client.spin_until(lambda: int(diag.last.get("accepted_commands", "0")) > 0, 30.0), \
+        f"no /diagnostics counting accepted commands: {diag.last}"
+    pose_pub = ros_client.node.create_publisher(PoseWithCovarianceStamped, "initialpose", 10)
+    pose = PoseWithCovarianceStamped()
+    pose.pose.pose.position.x, pose.pose.pose.orientation.w = 50.0, 1.0
+    ros_client.node.create_timer(0.1, lambda: pose_pub.publish(pose))
+    assert ros_client.spin_until(lambda: any(p[0] >= 50.0 for p in log.poses.values()), 30.0), \
+        "initialpose was never applied"
+
+
+def test_realtime_1khz_cmd_vel_becomes_a_steering_set_point(processes, ros_client):
+    from geometry_msgs.msg import TwistStamped
+
+    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "wheelbase:=1.0"])  # period 1 ms
+    yaw_rates = []
+    ros_client.node.create_subscription(Odometry, "odom", lambda m: yaw_rates.append(m.twist.twist.angular.z),
+                                        RELIABLE)
+    pub = ros_client.node.create_publisher(TwistStamped, "cmd_vel", 10)
+    msg = TwistStamped()
+    msg.twist.linear.x, msg.twist.angular.z = 1.0, 0.5
+    ros_client.node.create_timer(0.02, lambda: pub.publish(msg))
+    assert ros_client.spin_until(lambda: len(yaw_rates) > 20 and abs(yaw_rates[-1] - 0.5) < 1e-9, 30.0), \
+        yaw_rates[-5:]
+
+
+def test_sigint_stops_a_1khz_realtime_simulator_cleanly(processes, ros_client, tmp_path):
+    """Finding 9: SIGINT printed 'simulator: error: Failed to publish: publisher's context is invalid'."""
+    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "control_period:=0.001"])
+    log = OdomLog(ros_client)
+    assert ros_client.spin_until(lambda: len(log.poses) > 200, 30.0)
+    code = processes.stop("simulator")
+    text = (tmp_path / "logs" / "simulator.log").read_text(errors="replace")
+    assert code == 0, text
+    assert "error" not in text.lower(), text
+    assert "stopped at t=" in text and "realtime:" in text  # says where it stopped, with its statistics
