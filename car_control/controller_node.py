@@ -47,9 +47,10 @@ Stepping:
   one (the simulator re-publishes while it waits) gets the cached command again without calling the
   strategy (strategies have internal state). A stamp lower than the last one means a new run: the
   strategy is reset (counted as ``stamp_regressions``).
-- ``realtime``: a timer every ``control_period`` (node clock, i.e. sim time) answers the latest
-  state (one strategy call per new state; the cached command otherwise). No state yet, or one older
-  than ``state_timeout``: a zero command stamped with the node's time.
+- ``realtime``: states are answered as they come: every message that has arrived is taken, then
+  the newest paired state is answered (one strategy call per new state; after a backlog the older
+  states are skipped). No state yet, or one older than ``state_timeout`` (node clock, i.e. sim
+  time; checked every 10 ms of wall time): a zero command stamped with the node's time.
 
 References: a missing reference gives a zero command (v1 = 0, v2 = 0). In lockstep the first state
 without a reference is held (not answered) for up to ``reference_timeout`` WALL seconds, so a
@@ -96,6 +97,10 @@ LOCKSTEP, REALTIME = "lockstep", "realtime"
 MODES = (LOCKSTEP, REALTIME)
 DEFAULT_STRATEGY = "approximate_linearization"
 PAIR_BUFFER = 16            # unmatched odom / joint_states kept, per topic
+REALTIME_PAIR_BUFFER = 100  # realtime: a whole queue (STATE_QOS depth), so a backlog drained one topic
+                            # after the other still pairs
+REALTIME_SERVICE_PERIOD = 0.01  # s of wall time: realtime executor pass (node clock, references, ...)
+STAMP_RESTART_NS = 1_000_000_000  # realtime: a state this much older than the newest is a new run
 DIAGNOSTICS_PERIOD = 0.5    # s of wall time
 HOUSEKEEPING_PERIOD = 0.05  # s of wall time (expiry of a held lockstep state)
 
@@ -312,8 +317,7 @@ class ControllerNode(Node):
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=self._wall)
         if self.mode == LOCKSTEP:
             self.create_timer(HOUSEKEEPING_PERIOD, self._housekeeping, clock=self._wall)
-        else:
-            self.create_timer(self.values["control_period"], self._on_control_tick)
+        # realtime: main()'s loop (run_realtime) answers the latest state and runs _on_control_tick
         self.get_logger().info(f"controller: strategy {self.strategy.name} ({self.kind.value} "
                                f"reference), mode {self.mode}, wheelbase {self.values['wheelbase']} m")
         if self.unavailable:
@@ -440,7 +444,7 @@ class ControllerNode(Node):
         if js is None:
             wait = self._odom_wait
             wait[stamp] = msg
-            if len(wait) > PAIR_BUFFER:
+            if len(wait) > (PAIR_BUFFER if self.mode == LOCKSTEP else REALTIME_PAIR_BUFFER):
                 del wait[next(iter(wait))]
                 self.dropped["unpaired_odom"] += 1
             return
@@ -457,7 +461,7 @@ class ControllerNode(Node):
         if odom is None:
             wait = self._js_wait
             wait[stamp] = msg
-            if len(wait) > PAIR_BUFFER:
+            if len(wait) > (PAIR_BUFFER if self.mode == LOCKSTEP else REALTIME_PAIR_BUFFER):
                 del wait[next(iter(wait))]
                 self.dropped["unpaired_joint_states"] += 1
             return
@@ -466,17 +470,31 @@ class ControllerNode(Node):
     def _on_state(self, stamp: int, odom: OdomPose, js: JointStateFields) -> None:
         self.counts["states"] += 1
         if self.mode != LOCKSTEP:
-            # Realtime: answer a new state at once (states come at the control rate); the
-            # control-rate timer only stops the car when states stop coming.
-            self._latest = (stamp, odom, js)
-            if stamp != self._last_stamp:
-                self._publish(self._answer(stamp, odom, js, allow_hold=False))
+            # Realtime: keep the newest state; run_realtime answers it once every message that
+            # had arrived is taken (after a backlog, only the newest state is worth an answer:
+            # the simulator applies the latest command).
+            if self._latest is None or stamp >= self._latest[0] or stamp < self._latest[0] - STAMP_RESTART_NS:
+                self._latest = (stamp, odom, js)
+            self._forget_unpaired_before(stamp)
             return
         if stamp == self._last_stamp:
             self.counts["resent"] += 1
             self.cmd_pub.publish(self._last_cmd)
             return
         self._publish(self._answer(stamp, odom, js, allow_hold=True))
+
+    def _forget_unpaired_before(self, stamp: int) -> None:
+        """Realtime: a state at ``stamp`` is paired, so halves of older states can never be
+        useful; drop them (not counted: they were superseded, not lost)."""
+        for wait in (self._odom_wait, self._js_wait):
+            while wait and next(iter(wait)) < stamp:
+                del wait[next(iter(wait))]
+
+    def answer_latest(self) -> None:
+        """Realtime: answer the newest paired state, once."""
+        latest = self._latest
+        if latest is not None and latest[0] != self._last_stamp:
+            self._publish(self._answer(*latest, allow_hold=False))
 
     def _publish(self, cmd: bytes | None) -> None:
         if cmd is not None:
@@ -546,7 +564,8 @@ class ControllerNode(Node):
                 self._publish(self._answer(*held, allow_hold=False))
 
     def _on_control_tick(self) -> None:
-        """Realtime: a zero command when no state came within ``state_timeout``."""
+        """Realtime (every ``REALTIME_SERVICE_PERIOD`` of wall time): a zero command when no state
+        came within ``state_timeout`` of the node's clock (sim time)."""
         now = self.get_clock().now().nanoseconds
         latest = self._latest
         if latest is None or now - latest[0] > self.values["state_timeout"] * 1e9:
@@ -620,24 +639,44 @@ class ControllerNode(Node):
             self.last_error = f"diagnostics: {type(exc).__name__}: {exc}"
 
 
+def run_realtime(node: ControllerNode, executor, poller) -> None:
+    """Realtime: answer states as they come, at any rate.
+
+    The poller waits on ``odom`` and ``joint_states`` alone and takes every message that has
+    arrived (both topics drained, so a backlog never leaves them out of step, which kept a
+    restarted controller from pairing any state); then the newest paired state is answered, once.
+    Every ``REALTIME_SERVICE_PERIOD`` the executor serves the rest (``/clock`` for the node
+    clock, references, parameters, diagnostics) and the stale-state check runs.
+    """
+    next_service = 0.0
+    while rclpy.ok():
+        poller.poll(REALTIME_SERVICE_PERIOD, service=False)
+        node.answer_latest()
+        now = time.monotonic()
+        if now >= next_service:
+            next_service = now + REALTIME_SERVICE_PERIOD
+            for _ in range(2):  # /clock and one other callback per pass
+                executor.spin_once(timeout_sec=0)
+            node.answer_latest()
+            node._on_control_tick()
+
+
 def main(argv: list[str] | None = None) -> int:
     node, code = create_node("controller", ControllerNode, argv, lambda: f"{__doc__}\n{describe_parameters()}")
     if node is None:
         return code
+    from car_sim.fast_wait import SubscriptionPoller
+
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
-    poller = None
-    if node.mode == LOCKSTEP:
-        from car_sim.fast_wait import SubscriptionPoller
-
-        poller = SubscriptionPoller(node, [node.odom_sub, node.js_sub], executor)
+    poller = SubscriptionPoller(node, [node.odom_sub, node.js_sub], executor)
     freeze_heap()
     try:
-        while rclpy.ok():
-            if poller is not None:
+        if node.mode == LOCKSTEP:
+            while rclpy.ok():
                 poller.poll(0.05)
-            else:
-                executor.spin_once(timeout_sec=0.1)
+        else:
+            run_realtime(node, executor, poller)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: BLE001 - never die silently

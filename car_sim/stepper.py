@@ -6,7 +6,8 @@ nanoseconds, ``time_ns = k * period_ns``, so stamps compare exactly across proce
 - ``lockstep``: the state at t_k is published; only a command stamped t_k advances the car to
   t_k+1 (deterministic).
 - ``realtime``: a wall-clock timer advances one period per tick with the latest command
-  (zero-order hold); a command older than ``cmd_timeout`` stops the car (v1 = 0, steering held).
+  (zero-order hold); a command is never held beyond ``cmd_timeout``: a period that would end
+  later than that after the command is integrated with v1 = 0 (steering held).
 """
 from __future__ import annotations
 
@@ -84,8 +85,12 @@ class SimulatorCore:
     def effective_command(self) -> DriveCommand:
         """The command to hold over the next period, after the watchdog (realtime only)."""
         if self.mode == REALTIME:
+            # Never hold a command beyond its timeout: the period about to be integrated must end
+            # by ``command_time + cmd_timeout``, so the car has stopped (the state published with
+            # v1 = 0) at most ``cmd_timeout`` plus one period after the last command. A period
+            # longer than the timeout still applies a fresh command (age 0) for one period.
             age = math.inf if self.command_time_ns is None else self.time_ns - self.command_time_ns
-            if age > self.cmd_timeout_ns:
+            if age > max(self.cmd_timeout_ns - self.period_ns, 0):
                 if not self.watchdog.stopped and self.command_time_ns is not None:
                     self.watchdog.trips += 1  # a command went stale (not counted before the first)
                 self.watchdog.stopped = True

@@ -91,6 +91,15 @@ def _progress(clock_ns: int | None, total: float, started: float) -> str:
     return f"sim time {t:7.2f} / {total:.2f} s  ({100 * t / total:5.1f} %, {t / wall if wall > 0 else 0:.2f}x real time)"
 
 
+def _wait_for_controller_reference(executor, last: dict, procs: ProcessGroup, deadline: float) -> None:
+    """Realtime: spin until the controller's /diagnostics says its reference is ``ok``."""
+    while last["controller_reference"] != "ok":
+        executor.spin_once(timeout_sec=0.1)
+        procs.check_alive()
+        if time.monotonic() > deadline:
+            raise RuntimeError("the controller did not report its reference within the run's timeout")
+
+
 def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None = None) -> dict[str, Any]:
     """Run ``scenario`` over ROS into ``out_dir``; returns the metrics."""
     import rclpy
@@ -122,7 +131,6 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                          + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
         procs.start_node("planner", planner_args(scenario))
         procs.start_node("controller", controller_args(scenario, mode))
-        sim = procs.start_node("simulator", simulator_args(scenario, 2, mode))
         # A light observer for progress output: the simulator's 1 Hz /diagnostics (not /clock,
         # whose 1 kHz wake-ups would take CPU from the loop).
         os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE") if k in env})
@@ -131,18 +139,30 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         # ProcessGroup stops every process (rclpy's handler would only shut the context down).
         rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
         node = rclpy.create_node("car_run_observer", context=context)
-        last = {"clock": None}
+        last = {"clock": None, "controller_reference": None}
 
         def on_diagnostics(msg: DiagnosticArray) -> None:
             for status in msg.status:
-                if status.name == "simulator":
-                    values = {kv.key: kv.value for kv in status.values}
-                    if "sim_time" in values:
-                        last["clock"] = int(round(float(values["sim_time"]) * 1e9))
+                values = {kv.key: kv.value for kv in status.values}
+                if status.name == "simulator" and "sim_time" in values:
+                    last["clock"] = int(round(float(values["sim_time"]) * 1e9))
+                elif status.name == "controller":
+                    last["controller_reference"] = values.get("reference")
 
         node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
         executor = rclpy.executors.SingleThreadedExecutor(context=context)
         executor.add_node(node)
+        try:
+            if mode == "realtime":
+                # Realtime does not wait for anyone: start the clock only once the controller holds
+                # its reference, so the run is the scenario's and not a standstill before it.
+                _wait_for_controller_reference(executor, last, procs, started + timeout)
+            sim = procs.start_node("simulator", simulator_args(scenario, 2, mode))
+        except BaseException:
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+            raise
         next_print = time.monotonic() + 1.0
         try:
             while sim.poll() is None:
@@ -178,7 +198,10 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
              "expected_states": expected, "real_time_factor": round(scenario.duration / wall, 3) if wall else None,
              "states_without_joint_states": gaps["without_joint_states"],
              "states_without_command": gaps["without_command"]}
-    if len(arrays["t"]) != expected or gaps["without_joint_states"] or gaps["without_command"]:
+    # Realtime: the controller answers the newest state it has, so states without a command of
+    # their own are expected there (each holds the command before it, as the simulator does).
+    missed_commands = gaps["without_command"] if mode != "realtime" else 0
+    if len(arrays["t"]) != expected or gaps["without_joint_states"] or missed_commands:
         print(f"[car run] warning: the bag holds {len(arrays['t'])} states (expected {expected}); "
               f"{gaps['without_joint_states']} without joint_states, {gaps['without_command']} without a "
               f"command: the recorder missed messages", file=sys.stderr)

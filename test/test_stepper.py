@@ -43,7 +43,8 @@ def test_realtime_watchdog_stops_the_car_when_commands_age():
     x_stopped = c.vehicle.state[0]
     c.advance()
     assert c.vehicle.state[0] == x_stopped
-    assert x_stopped == x_moving + 0.01  # moved exactly one more period before the timeout
+    # The command was held for exactly cmd_timeout (3 periods of 10 ms), never beyond.
+    assert x_stopped == x_moving
     c.submit(DriveCommand(1.0, 0.0), c.time_ns)
     c.advance()
     assert not c.watchdog.stopped and c.vehicle.state[0] > x_stopped
@@ -100,3 +101,12 @@ def test_wake_margin_follows_the_wake_up_lateness_within_bounds():
     for _ in range(20_000):
         margin.observe(0.01)                        # a machine that wakes very late: capped
     assert margin.value_s == 5e-4
+
+
+def test_realtime_period_longer_than_the_timeout_still_applies_a_fresh_command():
+    c = SimulatorCore(Vehicle(VehicleConfig(), (0, 0, 0, 0)), 1_000_000_000, REALTIME, 500_000_000)  # 1 s, 0.5 s
+    c.submit(DriveCommand(1.0, 0.0), 0)
+    c.advance()
+    assert c.vehicle.state[0] == 1.0 and not c.watchdog.stopped
+    c.advance()                          # no new command: stopped
+    assert c.vehicle.state[0] == 1.0 and c.watchdog.stopped
