@@ -9,8 +9,11 @@ Prints (all measured now, on this machine):
    places it (:mod:`car_tools.placement`: the loop on one CPU, ``SCHED_BATCH``) and, for
    comparison, with default scheduling; then the same scenario as a whole ``car run`` with the
    recorder on;
-4. realtime mode at 100 Hz: the achieved state rate, the 99th percentile of the period jitter,
-   and of the odom-to-command latency (seen by a separate observer process... this one).
+4. realtime mode at 1 kHz (the default control period) and at 100 Hz, simulator, planner and
+   controller on the default scenario: the simulator's tick rate and period jitter p99 (its own
+   log), the state rate and odom-to-command latency p99 seen by a separate observer process
+   (this one), and the CPU the simulator and the controller use (process CPU time over wall
+   time in the measured window, from /proc: 100 % is one core).
 """
 from __future__ import annotations
 
@@ -80,8 +83,36 @@ def full_loop(scenario_name: str, duration: float, domain: int, record: bool, pl
             "out": str(out)}
 
 
-def realtime_loop(seconds: float, processes) -> dict:
-    """Simulator and controller in realtime at 100 Hz; this process observes odom and drive_cmd."""
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far (s), from /proc/<pid>/stat."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _wait_for_reference(node, timeout: float) -> None:
+    """Spin ``node`` until the controller's /diagnostics says its reference is ok (as ``car run``)."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    seen = {"ok": False}
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.name == "controller" and any(kv.key == "reference" and kv.value == "ok" for kv in st.values):
+                seen["ok"] = True
+
+    sub = node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    deadline = time.monotonic() + timeout
+    while not seen["ok"] and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    node.destroy_subscription(sub)
+    if not seen["ok"]:
+        raise RuntimeError("realtime loop: the controller never reported its reference")
+
+
+def realtime_loop(seconds: float, processes, period: float = 0.001) -> dict:
+    """Simulator, planner and controller in realtime at ``period`` (default scenario); this
+    process observes odom and drive_cmd."""
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -91,13 +122,15 @@ def realtime_loop(seconds: float, processes) -> dict:
     from car_tools.ros_run import controller_args, planner_args
     from car_tools.scenario import load_scenario
 
-    scenario = load_scenario("fig05_approxlin_sinusoid", ["control_period=0.01", f"duration={seconds + 5}"])
+    from car_tools.ros_run import simulator_args
+
+    # The reference is long enough for the whole run: the car tracks it all the time.
+    scenario = load_scenario("default", [f"control_period={period}", f"duration={seconds + 20}"])
     processes.start_node("planner", planner_args(scenario))
-    processes.start_node("controller", controller_args(scenario, "realtime"))
-    sim = processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "control_period:=0.01",
-                                             "-p", f"initial_state:={list(scenario.initial_state)}",
-                                             "-p", f"duration:={seconds + 5}"])
+    controller = processes.start_node("controller", controller_args(scenario, "realtime"))
     node = rclpy.create_node("bench_observer")
+    _wait_for_reference(node, 60.0)
+    sim = processes.start_node("simulator", simulator_args(scenario, 0, "realtime"))
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     odom_arrival: dict[int, float] = {}
     odom_times: list[float] = []
@@ -131,25 +164,53 @@ def realtime_loop(seconds: float, processes) -> dict:
         poller.poll(0.05)
     odom_times.clear()
     latencies.clear()
-    end = time.monotonic() + seconds
+    cpu0 = {name: _cpu_seconds(p.pid) for name, p in (("simulator", sim), ("controller", controller))}
+    wall0 = time.monotonic()
+    end = wall0 + seconds
     while time.monotonic() < end:
         poller.poll(0.02)
+    wall = time.monotonic() - wall0
+    cpu = {name: 100.0 * (_cpu_seconds(p.pid) - cpu0[name]) / wall
+           for name, p in (("simulator", sim), ("controller", controller))}
+    states_seen = len(odom_times)
     executor.remove_node(node)
     node.destroy_node()
     if len(odom_times) < 10:
         raise RuntimeError("realtime loop: too few states observed")
-    sim.wait(30)
-    m = re.search(r"realtime: (\d+) ticks, rate ([0-9.]+) Hz, period jitter p99 ([0-9.]+) ms",
+    processes.stop("simulator")  # SIGINT: it logs its realtime statistics so far
+    m = re.search(r"realtime: (\d+) ticks, rate ([0-9.]+) Hz, period jitter p99 ([0-9.]+) ms.*?overruns (\d+)",
                   (processes.log_dir / "simulator.log").read_text(errors="replace"))
     periods = np.diff(np.array(odom_times))
-    jitter = np.abs(periods - 0.01)
+    jitter = np.abs(periods - period)
     return {"rate_hz": (len(odom_times) - 1) / (odom_times[-1] - odom_times[0]),
             "jitter_p99_ms": float(np.percentile(jitter, 99) * 1e3),
             "latency_p99_ms": float(np.percentile(latencies, 99) * 1e3) if latencies else float("nan"),
             "latency_median_ms": float(np.median(latencies) * 1e3) if latencies else float("nan"),
-            "commands_observed": len(latencies),
+            "commands_observed": len(latencies), "states_observed": states_seen,
             "sim_rate_hz": float(m.group(2)) if m else float("nan"),
-            "sim_jitter_p99_ms": float(m.group(3)) if m else float("nan")}
+            "sim_jitter_p99_ms": float(m.group(3)) if m else float("nan"),
+            "sim_overruns": int(m.group(4)) if m else -1,
+            "cpu_simulator_pct": cpu["simulator"], "cpu_controller_pct": cpu["controller"]}
+
+
+def print_realtime(period: float, seconds: float, env) -> dict:
+    """Measure the realtime loop at ``period`` and print its numbers."""
+    from car_tools.processes import ProcessGroup
+
+    with ProcessGroup(env, log_dir=Path(tempfile.mkdtemp(prefix="car_bench_rt_"))) as procs:
+        rt = realtime_loop(seconds, procs, period)
+    hz = 1.0 / period
+    label = f"realtime {hz:.0f} Hz"
+    print(f"  {label}, simulator ticks: {rt['sim_rate_hz']:.2f} Hz ({100 * (rt['sim_rate_hz'] / hz - 1):+.2f} %), "
+          f"period jitter p99 {rt['sim_jitter_p99_ms']:.3f} ms, {rt['sim_overruns']} overruns "
+          f"(goal: rate within 1 %, p99 < 2 ms)", flush=True)
+    print(f"  {label}, seen by a subscriber: {rt['rate_hz']:.2f} Hz, arrival jitter p99 {rt['jitter_p99_ms']:.3f} ms, "
+          f"odom->command latency p99 {rt['latency_p99_ms']:.3f} ms (median {rt['latency_median_ms']:.3f} ms, "
+          f"{rt['commands_observed']} of {rt['states_observed']} states answered by a command of their own)",
+          flush=True)
+    print(f"  {label}, CPU (process time / wall time, 100 % = one core): simulator {rt['cpu_simulator_pct']:.1f} %, "
+          f"controller {rt['cpu_controller_pct']:.1f} %", flush=True)
+    return rt
 
 
 def run(args: argparse.Namespace) -> int:
@@ -207,14 +268,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  the same as a whole `car run` (recorder on): {med['car run']:8.0f} steps/s, "
                   f"real-time factor {med['car run'] * 0.001:.2f}, ratio {med['car run'] / pp:.2f}", flush=True)
         if "realtime" not in args.skip:
-            with ProcessGroup(env, log_dir=Path(tempfile.mkdtemp(prefix="car_bench_rt_"))) as procs:
-                rt = realtime_loop(args.realtime_seconds, procs)
-            print(f"  realtime 100 Hz, simulator ticks: {rt['sim_rate_hz']:.2f} Hz "
-                  f"({100 * (rt['sim_rate_hz'] / 100 - 1):+.2f} %), period jitter p99 {rt['sim_jitter_p99_ms']:.3f} ms "
-                  f"(goal: rate within 1 %, p99 < 2 ms)", flush=True)
-            print(f"  realtime 100 Hz, seen by a subscriber: {rt['rate_hz']:.2f} Hz, arrival jitter p99 "
-                  f"{rt['jitter_p99_ms']:.3f} ms, odom->command latency p99 {rt['latency_p99_ms']:.3f} ms "
-                  f"(median {rt['latency_median_ms']:.3f} ms, {rt['commands_observed']} commands)", flush=True)
+            for period in (0.001, 0.01):
+                print_realtime(period, args.realtime_seconds, env)
     finally:
         rclpy.try_shutdown()
     return 0
