@@ -242,3 +242,15 @@ def test_sigint_stops_a_1khz_realtime_simulator_cleanly(processes, ros_client, t
     assert code == 0, text
     assert "error" not in text.lower(), text
     assert "stopped at t=" in text and "realtime:" in text  # says where it stopped, with its statistics
+
+
+def test_realtime_1khz_serves_parameter_services(processes, ros_client):
+    from rcl_interfaces.srv import GetParameters
+
+    processes.start_node("simulator", ["-p", "mode:=realtime"])  # period 1 ms
+    client = ros_client.node.create_client(GetParameters, "/simulator/get_parameters")
+    assert ros_client.spin_until(client.service_is_ready, 30.0)
+    future = client.call_async(GetParameters.Request(names=["control_period", "mode"]))
+    assert ros_client.spin_until(future.done, 30.0), "the parameter service never answered"
+    values = future.result().values
+    assert values[0].double_value == 0.001 and values[1].string_value == "realtime"
