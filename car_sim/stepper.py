@@ -203,7 +203,9 @@ class TickStats:
         for i, c in enumerate(self.bins):
             seen += c
             if seen >= rank:
-                return self.max_error_s if i == len(self.bins) - 1 else min(self.max_error_s, (i + 1) * self.resolution_s)
+                if i == len(self.bins) - 1:  # the overflow bin
+                    return self.max_error_s
+                return min(self.max_error_s, (i + 1) * self.resolution_s)
         return self.max_error_s
 
 
