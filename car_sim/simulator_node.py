@@ -9,8 +9,15 @@ Modes (design.md, "Time and stepping"):
 - ``lockstep``: publish the state at t_k, wait for the drive_cmd stamped t_k, integrate to t_k+1.
   While waiting, the state is re-published every ``republish_period`` wall seconds, so a
   controller that joins late never deadlocks the loop.
-- ``realtime``: a wall-clock timer steps every ``control_period / real_time_factor`` seconds
-  with the latest command; a command older than ``cmd_timeout`` (sim time) stops the car.
+- ``realtime``: one step every ``control_period / real_time_factor`` wall seconds, at every
+  valid period and rate, with the latest command: every input that arrived before a tick
+  (``drive_cmd``, ``cmd_vel``, ``initialpose``) is taken before it steps. A command is never held
+  beyond ``cmd_timeout`` (sim time): the car stops (v1 = 0) within ``cmd_timeout`` plus one period.
+  Between ticks the loop waits on its inputs instead of spinning (see :func:`run_realtime`); a
+  tick more than one period late (the process was stalled) is an overrun: the missed ticks are
+  skipped, not caught up in a burst, counted on ``/diagnostics`` and logged. The rate, period
+  jitter, overruns and CPU use are logged at the end (and on SIGINT), from statistics in
+  bounded memory.
 
 With ``duration`` > 0 the node exits (code 0) once the state at ``duration`` has been published
 (and, in lockstep, answered). Invalid parameters are refused at start-up with a message naming
