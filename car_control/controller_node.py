@@ -49,8 +49,8 @@ Stepping:
   strategy is reset (counted as ``stamp_regressions``).
 - ``realtime``: states are answered as they come: every message that has arrived is taken, then
   the newest paired state is answered (one strategy call per new state; after a backlog the older
-  states are skipped). No state yet, or one older than ``state_timeout`` (node clock, i.e. sim
-  time; checked every 10 ms of wall time): a zero command stamped with the node's time.
+  states are skipped). A state older than ``state_timeout`` (node clock, i.e. sim time; checked
+  every 10 ms of wall time): a zero command stamped with the node's time; no state yet: nothing.
 
 References: a missing reference gives a zero command (v1 = 0, v2 = 0). In lockstep the first state
 without a reference is held (not answered) for up to ``reference_timeout`` WALL seconds, so a
@@ -565,13 +565,17 @@ class ControllerNode(Node):
 
     def _on_control_tick(self) -> None:
         """Realtime (every ``REALTIME_SERVICE_PERIOD`` of wall time): a zero command when no state
-        came within ``state_timeout`` of the node's clock (sim time)."""
+        came within ``state_timeout`` of the node's clock (sim time). Before the first state
+        nothing is sent: there is nothing to answer (the simulator's watchdog holds the car), and
+        a realtime simulator starting its clock takes the first command as the answer to its
+        first state."""
         now = self.get_clock().now().nanoseconds
         latest = self._latest
-        if latest is None or now - latest[0] > self.values["state_timeout"] * 1e9:
-            reason = "no_state" if latest is None else "stale_state"
-            self.zero_reasons[reason] += 1
-            self.last_zero_reason = self.zero_now = reason
+        if latest is None:
+            return
+        if now - latest[0] > self.values["state_timeout"] * 1e9:
+            self.zero_reasons["stale_state"] += 1
+            self.last_zero_reason = self.zero_now = "stale_state"
             self._publish(self._cmd_wire.encode(now, (), (0.0, 0.0)))
             return
         if latest[0] != self._last_stamp:  # a state the callback did not answer (held before)

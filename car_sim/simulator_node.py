@@ -380,6 +380,8 @@ def run_realtime(node: SimulatorNode, executor, inputs: SubscriptionPoller) -> N
             node.start_realtime(time.monotonic())
             break
         executor.spin_once(timeout_sec=0.05)
+    if node.p["wait_for_subscribers"] > 0:
+        _wait_for_first_command(node, inputs)
     clock = node.tick_clock
     margin = WakeMargin()
     service_due = time.monotonic()
@@ -401,6 +403,24 @@ def run_realtime(node: SimulatorNode, executor, inputs: SubscriptionPoller) -> N
             if inputs.poll(timeout, service=False) == 0:  # timed out: learn how late it woke
                 margin.observe(time.monotonic() - now - timeout)
         # else: spin on the clock for the margin (a blocking wait would wake too late)
+
+
+def _wait_for_first_command(node: SimulatorNode, inputs: SubscriptionPoller, timeout_s: float = 10.0) -> None:
+    """Realtime with ``wait_for_subscribers``: the clock starts once a command has answered the
+    state at t=0 (re-published every ``republish_period``), so the first step uses it: the first
+    deliveries between new DDS endpoints can take tens of ms, which would otherwise start the
+    car late. After ``timeout_s`` of wall time the clock starts anyway (the watchdog holds the car)."""
+    start = last_publish = time.monotonic()
+    while node.context.ok() and node.core.accepted == 0:
+        inputs.poll(0.01)
+        now = time.monotonic()
+        if now - start >= timeout_s:
+            node.get_logger().warning(f"realtime: no command within {timeout_s:.0f} s; starting the clock anyway")
+            break
+        if now - last_publish >= node.p["republish_period"]:
+            node.publish_state()
+            last_publish = now
+    node.tick_clock.next_s = time.monotonic()  # the first step now, with the command for t=0
 
 
 def _linger(node: SimulatorNode, executor, seconds: float = 0.5) -> None:
