@@ -212,6 +212,20 @@ def recover_if_needed(bag_dir: Path) -> str | None:
     return "the bag was recovered: " + "; ".join(r.note().split(". ")[0] for r in results)
 
 
+def _wait_for_controller_reference(executor, last: dict, procs: ProcessGroup, deadline: float,
+                                   timeout: float) -> dict[str, Any] | None:
+    """Realtime: spin until the controller's /diagnostics says its reference is ``ok``; returns the
+    run's failure (a node died, or the timeout passed) instead, or None."""
+    while last["controller_reference"] != "ok":
+        executor.spin_once(timeout_sec=0.1)
+        died = _first_failure(procs)
+        if died is not None:
+            return {"node": died[0], **describe_exit(died[1])}
+        if time.monotonic() > deadline:
+            return {"node": None, "timeout_s": timeout}
+    return None
+
+
 def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None = None) -> dict[str, Any]:
     """Run ``scenario`` over ROS into ``out_dir``; returns the metrics.
 
@@ -254,6 +268,17 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
             raise _refusal(env, intruder)
         if not quiet:
             print(f"[car run] {mode}; {describe_placement(placement)}", file=sys.stderr, flush=True)
+        last: dict[str, Any] = {"clock": None, "controller_reference": None}
+
+        def on_diagnostics(msg: DiagnosticArray) -> None:
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if status.name == "simulator" and "sim_time" in values:
+                    last["clock"] = int(round(float(values["sim_time"]) * 1e9))
+                elif status.name == "controller":
+                    last["controller_reference"] = values.get("reference")
+
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
         started = time.monotonic()
         failure: dict[str, Any] | None = None
         with ProcessGroup(env, log_dir=log_dir, placement=placement) as procs:
@@ -268,19 +293,13 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                 procs.stop_all()
                 _remove_own_outputs(bag_dir, log_dir)
                 raise _refusal(env, intruder)
-            sim = procs.start_node("simulator", simulator_args(scenario, 2, mode))
-            last = {"clock": None}
-
-            def on_diagnostics(msg: DiagnosticArray) -> None:
-                for status in msg.status:
-                    if status.name == "simulator":
-                        values = {kv.key: kv.value for kv in status.values}
-                        if "sim_time" in values:
-                            last["clock"] = int(round(float(values["sim_time"]) * 1e9))
-
-            node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
+            if mode == "realtime":
+                # Realtime does not wait for anyone: start the clock only once the controller holds
+                # its reference, so the run is the scenario's and not a standstill before it.
+                failure = _wait_for_controller_reference(executor, last, procs, started + timeout, timeout)
+            sim = procs.start_node("simulator", simulator_args(scenario, 2, mode)) if failure is None else None
             next_print = next_graph_check = time.monotonic() + 1.0
-            while sim.poll() is None:
+            while sim is not None and sim.poll() is None:
                 executor.spin_once(timeout_sec=0.2)
                 died = _first_failure(procs)
                 if died is not None:
@@ -300,7 +319,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                     print(f"[car run] {_progress(last['clock'], scenario.duration, started)}", file=sys.stderr,
                           flush=True)
                     next_print = now + 1.0
-            if failure is None and sim.returncode != 0:
+            if failure is None and sim is not None and sim.returncode != 0:
                 failure = {"node": "simulator", **describe_exit(sim.returncode)}
             wall = time.monotonic() - started
             recorder_running = _running(procs, "recorder")
@@ -368,7 +387,10 @@ def _write_outputs(out_dir: Path, bag_dir: Path, scenario: Scenario, extra: dict
         extra.update({"states": int(len(arrays["t"])), "expected_states": expected,
                       "states_without_joint_states": gaps["without_joint_states"],
                       "states_without_command": gaps["without_command"]})
-        if complete and (len(arrays["t"]) != expected or gaps["without_joint_states"] or gaps["without_command"]):
+        # Realtime: the controller answers the newest state it has, so states without a command of
+        # their own are expected there (each holds the command before it, as the simulator does).
+        missed_commands = gaps["without_command"] if extra.get("mode") != "realtime" else 0
+        if complete and (len(arrays["t"]) != expected or gaps["without_joint_states"] or missed_commands):
             print(f"[car run] warning: the bag holds {len(arrays['t'])} states (expected {expected}); "
                   f"{gaps['without_joint_states']} without joint_states, {gaps['without_command']} without a "
                   f"command: the recorder missed messages", file=sys.stderr)
