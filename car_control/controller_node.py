@@ -38,7 +38,12 @@ Topics: subscribes ``odom``, ``joint_states`` (reliable, volatile, depth 100) an
 (reliable, TRANSIENT_LOCAL, depth 1), ``reference_trajectory``, ``reference_path``, ``goal_pose``
 (all three always; the active strategy's ``reference_kind`` picks one; messages are rebuilt into
 ``SampledTrajectory`` / ``reference_builder.path_from_points`` / ``Goal`` exactly as the headless builder makes
-them, see :mod:`car_control.reference_messages`). Publishes ``drive_cmd`` (reliable, depth 100) and
+them, see :mod:`car_control.reference_messages`), and ``reference_spec`` (std_msgs/String, latched): a
+planner's description of its trajectory, from which the controller builds the same lazy
+``CurveTrajectory`` the headless runner samples (O(1), bounded memory); it replaces a trajectory
+received before, and the planner's head of the table on ``reference_trajectory`` is then ignored.
+A trajectory from another publisher (no spec, or not the head of the spec in use) is interpolated
+as received. Publishes ``drive_cmd`` (reliable, depth 100) and
 ``/diagnostics`` (status ``controller``, 2 Hz wall time and at every switch).
 
 Stepping:
@@ -81,10 +86,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_control import strategies as registry
-from car_control.reference_messages import msg_to_goal, msg_to_path, msg_to_trajectory
+from car_control.reference_messages import (SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path, msg_to_trajectory,
+                                            spec_to_trajectory)
 from car_control.reference_types import ReferenceKind
 from car_control.strategies.base import Strategy, describe_range, validate_gains
 from car_sim.node_main import create_node, freeze_heap
@@ -303,8 +310,11 @@ class ControllerNode(Node):
         # Raw: the hot path reads stamp, pose and steering straight from the CDR (car_sim.state_wire).
         self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, STATE_QOS, raw=True)
         self.js_sub = self.create_subscription(JointState, "joint_states", self._on_joint_states, STATE_QOS, raw=True)
+        # Raw: a big trajectory is read with numpy views (reference_messages.trajectory_arrays_from_cdr),
+        # not deserialized into Python point objects (seconds for 30k points).
         self.create_subscription(MultiDOFJointTrajectory, REFERENCE_TOPICS[ReferenceKind.TRAJECTORY],
-                                 self._on_trajectory, LATCHED)
+                                 self._on_trajectory, LATCHED, raw=True)
+        self.create_subscription(String, SPEC_TOPIC, self._on_spec, LATCHED)
         self.create_subscription(Path, REFERENCE_TOPICS[ReferenceKind.PATH], self._on_path, LATCHED)
         self.create_subscription(PoseStamped, REFERENCE_TOPICS[ReferenceKind.GOAL], self._on_goal, LATCHED)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -394,12 +404,31 @@ class ControllerNode(Node):
         return self._last_stamp
 
     # -- references -----------------------------------------------------------------------------
-    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_trajectory(self, msg: bytes) -> None:
         trajectory, reason = msg_to_trajectory(msg)
         if trajectory is None:
             return self._drop_reference(ReferenceKind.TRAJECTORY, reason)
-        self._trajectory_end_s = (trajectory.start_time_ns + int(trajectory.times_ns[-1])) * 1e-9
-        self._set_reference(ReferenceKind.TRAJECTORY, trajectory, f"{len(trajectory.times_ns)} samples")
+        if is_head_of(trajectory, self.references[ReferenceKind.TRAJECTORY]):
+            # The head the planner sent beside the spec in use: the spec's object already holds it.
+            self.counts["received_trajectory_head"] += 1
+            return
+        self._set_trajectory(trajectory, f"{len(trajectory)} samples")
+
+    def _on_spec(self, msg: String) -> None:
+        """A planner's ``reference_spec``: build the lazy trajectory it describes (O(1)), the
+        object the headless runner samples; it replaces any trajectory received before."""
+        trajectory, reason = spec_to_trajectory(msg.data)
+        if trajectory is None:
+            self.dropped["reference_spec"] += 1
+            self.last_drop_reason = f"{SPEC_TOPIC}: {reason}"
+            self.get_logger().warning(f"dropped {SPEC_TOPIC}: {reason}")
+            return
+        self._set_trajectory(trajectory, f"{len(trajectory)} samples from {SPEC_TOPIC} "
+                                         f"({trajectory.spec['curve']})")
+
+    def _set_trajectory(self, trajectory: Any, summary: str) -> None:
+        self._trajectory_end_s = trajectory.end_time_ns * 1e-9
+        self._set_reference(ReferenceKind.TRAJECTORY, trajectory, summary)
 
     def _on_path(self, msg: Path) -> None:
         path, reason = msg_to_path(msg)

@@ -34,8 +34,12 @@ wheelbase           ``1.0``                m, > 0
 Topics (all latched: reliable, TRANSIENT_LOCAL, depth 1; formats in
 :mod:`car_control.reference_messages`):
 
-- ``reference_kind: trajectory`` -> ``reference_trajectory`` (trajectory_msgs/MultiDOFJointTrajectory,
-  stamped with the start time);
+- ``reference_kind: trajectory`` -> ``reference_spec`` (std_msgs/String: JSON, the curve and the
+  arguments of ``build_reference``, from which the controller builds the very object the headless
+  runner samples), then ``reference_trajectory`` (trajectory_msgs/MultiDOFJointTrajectory, stamped
+  with the start time) holding the table's first ``HEAD_SAMPLES`` (2000) nodes, exact. Both are
+  bounded, so start-up time and memory do not depend on ``duration`` (the table itself is lazy,
+  :class:`car_control.references.CurveTrajectory`);
 - ``path`` -> ``reference_path`` (nav_msgs/Path, the curve's points, stamped with ``start_time``);
 - ``goal`` -> ``goal_pose`` (geometry_msgs/PoseStamped, stamped with ``start_time``).
 
@@ -69,10 +73,12 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_control import reference_builder
-from car_control.reference_messages import goal_to_msg, path_to_msg, trajectory_to_msg
+from car_control.reference_messages import (HEAD_SAMPLES, SPEC_TOPIC, goal_to_msg, path_to_msg, trajectory_spec,
+                                            trajectory_to_msg)
 from car_sim.node_main import create_node
 from car_sim.node_params import Param, check_value, coerce, finite_list, one_of, positive
 
@@ -166,8 +172,11 @@ def check_values(table: Sequence[Param], values: Mapping[str, Any]) -> None:
                              f"at most {MAX_TRAJECTORY_SAMPLES} (raise sample_period or shorten duration)")
 
 
-def build(values: Mapping[str, Any]) -> tuple[Any, Any]:
-    """``(reference, message)`` for validated parameter ``values``; ValueError when the curve refuses."""
+def build(values: Mapping[str, Any]) -> tuple[Any, Any, str | None]:
+    """``(reference, message, spec)`` for validated parameter ``values``; ValueError when the curve
+    refuses. For a trajectory the message is the head of the table (its first
+    :data:`~car_control.reference_messages.HEAD_SAMPLES` nodes, exact) and ``spec`` the
+    ``reference_spec`` text describing the whole; both cost O(1) in the run's duration."""
     kind = values["reference_kind"]
     params = parse_curve_params(values["curve_params"])
     start_ns = int(round(values["start_time"] * 1e9))
@@ -179,15 +188,18 @@ def build(values: Mapping[str, Any]) -> tuple[Any, Any]:
         raise ValueError(f"cannot build the {kind} reference from curve={values['curve']!r} "
                          f"curve_params={values['curve_params']!r}: {exc}") from None
     if kind == "trajectory":
-        return reference, trajectory_to_msg(reference)
+        head = reference.window(0, HEAD_SAMPLES)
+        spec = trajectory_spec(values["curve"], params, values["start_time"], values["direction"],
+                               values["duration"], values["sample_period"], values["wheelbase"], reference, head)
+        return reference, trajectory_to_msg(head), spec
     if kind == "path":
         from car_control.curves import make_curve
 
         # The same points build_path fits (reference_builder.path_points): the controller refits them.
         shape = make_curve(values["curve"], params, values["direction"])
         xs, ys = reference_builder.path_points(shape, values["duration"])
-        return reference, path_to_msg(xs, ys, start_ns)
-    return reference, goal_to_msg(reference, start_ns)
+        return reference, path_to_msg(xs, ys, start_ns), None
+    return reference, goal_to_msg(reference, start_ns), None
 
 
 def _yaml_string_argument(text: str) -> str:
@@ -224,18 +236,19 @@ class PlannerNode(Node):
             self.declare_parameter(p.name, p.default, descriptors[p.name])
         self.values = {p.name: coerce(p, self.get_parameter(p.name).value) for p in self.table}
         check_values(self.table, self.values)
-        self.reference, self.message = build(self.values)  # ValueError: refused at start-up
+        self.reference, self.message, self.spec = build(self.values)  # ValueError: refused at start-up
 
         self.publishers_by_kind = {
             "trajectory": self.create_publisher(MultiDOFJointTrajectory, TOPICS["trajectory"], LATCHED),
             "path": self.create_publisher(Path, TOPICS["path"], LATCHED),
             "goal": self.create_publisher(PoseStamped, TOPICS["goal"], LATCHED),
         }
+        self.spec_pub = self.create_publisher(String, SPEC_TOPIC, LATCHED)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.publications = 0
         self.refusals = 0
         self.last_refusal = ""
-        self._pending: tuple[dict, Any, Any] | None = None
+        self._pending: tuple[dict, Any, Any, str | None] | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -256,7 +269,7 @@ class PlannerNode(Node):
             if not touched:
                 return SetParametersResult(successful=True)
             check_values(self.table, candidate)
-            reference, message = build(candidate)
+            reference, message, spec = build(candidate)
         except ValueError as exc:
             self.refusals += 1
             self.last_refusal = str(exc)
@@ -266,19 +279,21 @@ class PlannerNode(Node):
             self.refusals += 1
             self.last_refusal = f"{type(exc).__name__}: {exc}"
             return SetParametersResult(successful=False, reason=self.last_refusal)
-        self._pending = (candidate, reference, message)
+        self._pending = (candidate, reference, message, spec)
         return SetParametersResult(successful=True)
 
     def _after_set_parameters(self, params) -> None:
         if self._pending is None:
             return
-        self.values, self.reference, self.message = self._pending
+        self.values, self.reference, self.message, self.spec = self._pending
         self._pending = None
         self.publish_reference()
 
     # -- publishing -------------------------------------------------------------------------------
     def publish_reference(self) -> None:
         kind = self.values["reference_kind"]
+        if self.spec is not None:   # first, so that a controller rarely sees the head alone
+            self.spec_pub.publish(String(data=self.spec))
         self.publishers_by_kind[kind].publish(self.message)
         self.publications += 1
         self.get_logger().info(f"published {TOPICS[kind]}: {self._summary()}")
@@ -288,7 +303,7 @@ class PlannerNode(Node):
         v = self.values
         if v["reference_kind"] == "goal":
             return f"goal {list(v['goal'])}"
-        size = len(self.message.points) if v["reference_kind"] == "trajectory" else len(self.message.poses)
+        size = len(self.reference) if v["reference_kind"] == "trajectory" else len(self.message.poses)
         points = "samples" if v["reference_kind"] == "trajectory" else "points"
         return (f"{v['curve']} {parse_curve_params(v['curve_params'])} {v['direction']}, {size} {points}, "
                 f"start {v['start_time']} s, duration {v['duration']} s")
@@ -303,7 +318,8 @@ class PlannerNode(Node):
         kv.update(topic=TOPICS[v["reference_kind"]], publications=str(self.publications),
                   refusals=str(self.refusals), last_refusal=self.last_refusal)
         if v["reference_kind"] == "trajectory":
-            kv["samples"] = str(len(self.message.points))
+            kv["samples"] = str(len(self.reference))
+            kv["published_samples"] = str(len(self.message.points))
         elif v["reference_kind"] == "path":
             kv["points"] = str(len(self.message.poses))
         status.values = [KeyValue(key=k, value=val) for k, val in kv.items()]

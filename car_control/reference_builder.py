@@ -5,8 +5,9 @@ planner (to publish) and the controller (to rebuild what it received), so both k
 identical references.
 
 - ``trajectory``: the curve's flat output ``(x_d(t), y_d(t))`` sampled every ``sample_period`` over
-  the run (:class:`car_control.references.SampledTrajectory`); the strategies turn it into the
-  reference car state with (21)-(24).
+  the run (:class:`car_control.references.CurveTrajectory`: the table evaluated lazily in bounded
+  chunks, so building it costs O(1) and holding it O(chunk) whatever the duration); the
+  strategies turn it into the reference car state with (21)-(24).
 - ``path``: the same curve reduced to geometry, points ``(x, y)`` taken along it
   (:class:`car_control.path.SampledPath`), for path following in path coordinates (14)-(15).
 - ``goal``: a :class:`car_control.reference_types.Goal` (point stabilisation, Sect. 4).
@@ -72,11 +73,12 @@ def build_reference(kind: str, curve: str = "", params: Mapping[str, Any] | None
 
     shape = make_curve(curve, dict(params or {}), direction)
     if kind == ReferenceKind.TRAJECTORY.value:
-        from car_control.references import SampledTrajectory
+        from car_control.references import CurveTrajectory
 
         # Cover the whole run: from the curve's start to the end of the run (at least one period).
+        # Lazy: the table's nodes are computed in bounded chunks as they are sampled.
         span = max(duration - float(start_time), sample_period)
-        return SampledTrajectory.from_curve(shape, float(start_time), span, sample_period, wheelbase)
+        return CurveTrajectory(shape, float(start_time), span, sample_period, wheelbase)
     return build_path(shape, duration)
 
 

@@ -35,6 +35,7 @@ non-monotonic or otherwise malformed message, so a node can drop it, count it an
 """
 from __future__ import annotations
 
+import json
 import math
 from typing import Any, Sequence
 
@@ -56,13 +57,15 @@ TRAJECTORY_ARRAYS = ("x", "y", "theta", "dx", "dy", "dtheta", "ddx", "ddy", "ddt
 
 # --------------------------------------------------------------------------- trajectory
 def trajectory_to_msg(trajectory: Any, frame_id: str = FRAME_ID) -> MultiDOFJointTrajectory:
-    """Pack a sampled trajectory (arrays ``times_ns``, ``x`` ... ``ddtheta``, ``start_time_ns``)."""
+    """Pack a trajectory: anything with ``start_time_ns`` and ``columns()`` (``times_ns``, ``x`` ...
+    ``ddtheta``), e.g. a :class:`SampledTrajectory` or a window of a ``CurveTrajectory``."""
     msg = MultiDOFJointTrajectory()
     msg.header.stamp = ns_to_time(int(trajectory.start_time_ns))
     msg.header.frame_id = frame_id
     msg.joint_names = [BASE_JOINT]
-    times = [int(t) for t in np.asarray(trajectory.times_ns, dtype=np.int64).tolist()]
-    cols = [np.asarray(getattr(trajectory, name), dtype=np.float64).tolist() for name in TRAJECTORY_ARRAYS]
+    table = trajectory.columns()
+    times = [int(t) for t in np.asarray(table["times_ns"], dtype=np.int64).tolist()]
+    cols = [np.asarray(table[name], dtype=np.float64).tolist() for name in TRAJECTORY_ARRAYS]
     points = []
     for t, x, y, theta, dx, dy, dtheta, ddx, ddy, ddtheta in zip(times, *cols):
         pose = Transform()
@@ -116,34 +119,141 @@ def trajectory_arrays_from_msg(msg: MultiDOFJointTrajectory) -> tuple[dict[str, 
             data[i] = (tr.translation.x, tr.translation.y, q.x, q.y, q.z, q.w,
                        v.linear.x, v.linear.y, v.angular.z)
             accel[i] = (a.linear.x, a.linear.y, a.angular.z)
-        bad = ~(np.all(np.isfinite(data), axis=1) & np.all(np.isfinite(accel), axis=1))
-        if bad.any():
-            return None, f"non-finite value at point {int(np.argmax(bad))}"
-        if n > 1 and not np.all(np.diff(times) > 0):
-            i = int(np.argmax(np.diff(times) <= 0)) + 1
-            return None, f"time_from_start not strictly increasing at point {i}"
-        zero_q = np.all(data[:, 2:6] == 0.0, axis=1)
-        if zero_q.any():
-            return None, f"zero quaternion at point {int(np.argmax(zero_q))}"
-        qx, qy, qz, qw = data[:, 2], data[:, 3], data[:, 4], data[:, 5]
-        # quaternion_to_yaw, vectorised (same formula as car_sim.frames): theta in (-pi, pi].
-        theta = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        arrays: dict[str, Any] = {
-            "times_ns": times,
-            "x": data[:, 0].copy(), "y": data[:, 1].copy(), "theta": theta,
-            "dx": data[:, 6].copy(), "dy": data[:, 7].copy(), "dtheta": data[:, 8].copy(),
-            "ddx": accel[:, 0].copy(), "ddy": accel[:, 1].copy(), "ddtheta": accel[:, 2].copy(),
-            "start_time_ns": time_to_ns(msg.header.stamp),
-        }
-        arrays["direction"] = infer_direction(theta, arrays["dx"], arrays["dy"])
-        return arrays, ""
+        return _arrays_from_columns(times, data, accel, time_to_ns(msg.header.stamp))
     except Exception as exc:  # noqa: BLE001 - a parser never raises
         return None, f"malformed trajectory: {exc}"
 
 
-def msg_to_trajectory(msg: MultiDOFJointTrajectory) -> tuple[Any | None, str]:
-    """A :class:`car_control.references.SampledTrajectory` from a message, or ``(None, reason)``."""
-    arrays, reason = trajectory_arrays_from_msg(msg)
+def _arrays_from_columns(times: np.ndarray, data: np.ndarray, accel: np.ndarray, start_time_ns: int
+                         ) -> tuple[dict[str, Any] | None, str]:
+    """Checks and arrays shared by the message and the CDR readers. ``data`` columns: x, y, qx, qy,
+    qz, qw, dx, dy, dtheta; ``accel``: ddx, ddy, ddtheta."""
+    n = times.size
+    bad = ~(np.all(np.isfinite(data), axis=1) & np.all(np.isfinite(accel), axis=1))
+    if bad.any():
+        return None, f"non-finite value at point {int(np.argmax(bad))}"
+    if n > 1 and not np.all(np.diff(times) > 0):
+        i = int(np.argmax(np.diff(times) <= 0)) + 1
+        return None, f"time_from_start not strictly increasing at point {i}"
+    zero_q = np.all(data[:, 2:6] == 0.0, axis=1)
+    if zero_q.any():
+        return None, f"zero quaternion at point {int(np.argmax(zero_q))}"
+    qx, qy, qz, qw = data[:, 2], data[:, 3], data[:, 4], data[:, 5]
+    # quaternion_to_yaw, vectorised (same formula as car_sim.frames): theta in (-pi, pi].
+    theta = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    arrays: dict[str, Any] = {
+        "times_ns": np.ascontiguousarray(times, dtype=np.int64),
+        "x": data[:, 0].copy(), "y": data[:, 1].copy(), "theta": theta,
+        "dx": data[:, 6].copy(), "dy": data[:, 7].copy(), "dtheta": data[:, 8].copy(),
+        "ddx": accel[:, 0].copy(), "ddy": accel[:, 1].copy(), "ddtheta": accel[:, 2].copy(),
+        "start_time_ns": int(start_time_ns),
+    }
+    arrays["direction"] = infer_direction(theta, arrays["dx"], arrays["dy"])
+    return arrays, ""
+
+
+# One MultiDOFJointTrajectoryPoint of a single joint in little-endian CDR, starting 8-aligned
+# (offsets relative to the CDR origin, i.e. after the 4-byte encapsulation header): 184 bytes.
+_POINT_DTYPE = np.dtype({
+    "names": ["n_tr", "tr", "n_vel", "vel", "n_acc", "acc", "sec", "nanosec"],
+    "formats": ["<u4", ("<f8", 7), "<u4", ("<f8", 6), "<u4", ("<f8", 6), "<i4", "<u4"],
+    "offsets": [0, 8, 64, 72, 120, 128, 176, 180], "itemsize": 184})
+# The same point starting at 4 (mod 8): no padding before its first doubles, 180 bytes.
+_POINT_DTYPE_ODD = np.dtype({
+    "names": ["n_tr", "tr", "n_vel", "vel", "n_acc", "acc", "sec", "nanosec"],
+    "formats": ["<u4", ("<f8", 7), "<u4", ("<f8", 6), "<u4", ("<f8", 6), "<i4", "<u4"],
+    "offsets": [0, 4, 60, 68, 116, 124, 172, 176], "itemsize": 180})
+
+
+def _cdr_string_end(buf: bytes, pos: int) -> int:
+    """Offset just past a CDR string at ``pos`` (origin 4; ``pos`` already 4-aligned)."""
+    (length,) = np.frombuffer(buf, dtype="<u4", count=1, offset=pos)
+    end = pos + 4 + int(length)
+    if end > len(buf):
+        raise ValueError("string runs past the end")
+    return end
+
+
+def _align4(pos: int) -> int:
+    return 4 + ((pos - 4 + 3) & ~3)
+
+
+def _fast_cdr_columns(buf: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None:
+    """``(times, data, accel, start_time_ns)`` of a little-endian CDR trajectory with the single
+    joint ``base_link`` and one transform, velocity and acceleration per point (what the planner
+    sends), read with numpy views in O(1) Python operations; None for any other layout."""
+    if len(buf) < 16 or buf[0:2] != b"\x00\x01":
+        return None
+    sec, nanosec = np.frombuffer(buf, dtype="<i4", count=1, offset=4)[0], \
+        np.frombuffer(buf, dtype="<u4", count=1, offset=8)[0]
+    pos = _cdr_string_end(buf, 12)                       # header.frame_id
+    pos = _align4(pos)
+    (names,) = np.frombuffer(buf, dtype="<u4", count=1, offset=pos)
+    if int(names) != 1:
+        return None
+    pos = _align4(pos + 4)
+    name_end = _cdr_string_end(buf, pos)
+    if buf[pos + 4:name_end] != BASE_JOINT.encode() + b"\x00":
+        return None
+    pos = _align4(name_end)
+    (count,) = np.frombuffer(buf, dtype="<u4", count=1, offset=pos)
+    n = int(count)
+    pos += 4
+    if n == 0:
+        return None
+    parts = []
+    if (pos - 4) % 8 == 4:                               # only the first point can start odd
+        parts.append(np.frombuffer(buf, dtype=_POINT_DTYPE_ODD, count=1, offset=pos))
+        pos += _POINT_DTYPE_ODD.itemsize
+        n -= 1
+    if pos + n * _POINT_DTYPE.itemsize != len(buf):
+        return None
+    if n:
+        parts.append(np.frombuffer(buf, dtype=_POINT_DTYPE, count=n, offset=pos))
+    fields = ("n_tr", "n_vel", "n_acc")
+    tr = np.concatenate([p["tr"] for p in parts])
+    if not all(np.all(p[f] == 1) for p in parts for f in fields):
+        return None
+    vel = np.concatenate([p["vel"] for p in parts])
+    acc = np.concatenate([p["acc"] for p in parts])
+    times = (np.concatenate([p["sec"] for p in parts]).astype(np.int64) * 1_000_000_000
+             + np.concatenate([p["nanosec"] for p in parts]).astype(np.int64))
+    data = np.column_stack((tr[:, 0], tr[:, 1], tr[:, 3], tr[:, 4], tr[:, 5], tr[:, 6],
+                            vel[:, 0], vel[:, 1], vel[:, 5]))
+    accel = np.column_stack((acc[:, 0], acc[:, 1], acc[:, 5]))
+    return times, data, accel, int(sec) * 1_000_000_000 + int(nanosec)
+
+
+def trajectory_arrays_from_cdr(data: bytes) -> tuple[dict[str, Any] | None, str]:
+    """As :func:`trajectory_arrays_from_msg`, from the serialized message (a raw subscription).
+
+    The planner's layout (one joint ``base_link``, one transform/velocity/acceleration per point,
+    little-endian) is read with numpy views: a 100k-point message in milliseconds, where rclpy's
+    deserialization into Python point objects takes seconds. Any other layout goes through
+    rclpy's deserializer and :func:`trajectory_arrays_from_msg` (same results, slower)."""
+    try:
+        buf = bytes(data)
+        fast = _fast_cdr_columns(buf)
+    except Exception:  # noqa: BLE001 - a malformed buffer: let the full deserializer judge it
+        fast = None
+    if fast is not None:
+        return _arrays_from_columns(*fast)
+    try:
+        from rclpy.serialization import deserialize_message
+
+        msg = deserialize_message(buf, MultiDOFJointTrajectory)
+    except Exception as exc:  # noqa: BLE001
+        return None, f"malformed trajectory: not a CDR trajectory_msgs/MultiDOFJointTrajectory ({exc})"
+    return trajectory_arrays_from_msg(msg)
+
+
+def msg_to_trajectory(msg: MultiDOFJointTrajectory | bytes) -> tuple[Any | None, str]:
+    """A :class:`car_control.references.SampledTrajectory` from a message or its serialized bytes
+    (:func:`trajectory_arrays_from_cdr`), or ``(None, reason)``."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        arrays, reason = trajectory_arrays_from_cdr(msg)
+    else:
+        arrays, reason = trajectory_arrays_from_msg(msg)
     if arrays is None:
         return None, reason
     try:
@@ -152,6 +262,71 @@ def msg_to_trajectory(msg: MultiDOFJointTrajectory) -> tuple[Any | None, str]:
         return SampledTrajectory(**arrays), ""
     except Exception as exc:  # noqa: BLE001 - refused by the trajectory's own checks
         return None, f"trajectory refused: {exc}"
+
+
+# --------------------------------------------------------------------------- reference spec
+#: The latched topic (std_msgs/String) the planner describes its trajectory on.
+SPEC_TOPIC = "reference_spec"
+#: ``format`` of a reference spec.
+SPEC_FORMAT = "car_like_robot/reference_spec/1"
+#: Nodes of the table the planner puts on ``reference_trajectory`` (its head; bounded whatever the run).
+HEAD_SAMPLES = 2000
+_SPEC_KEYS = ("curve", "params", "start_time", "direction", "duration", "sample_period", "wheelbase")
+
+
+def trajectory_spec(curve: str, params: Any, start_time: float, direction: str, duration: float,
+                    sample_period: float, wheelbase: float, reference: Any, head: Any) -> str:
+    """The ``reference_spec`` text (JSON) of a trajectory reference built by
+    ``reference_builder.build_reference("trajectory", curve, params, start_time, direction,
+    wheelbase=, sample_period=, duration=)`` (``reference``, a ``CurveTrajectory``), whose first
+    nodes ``head`` go on ``reference_trajectory``. Floats are written with ``repr`` (exact)."""
+    return json.dumps({
+        "format": SPEC_FORMAT, "kind": "trajectory", "curve": str(curve), "params": dict(params or {}),
+        "start_time": float(start_time), "direction": str(direction), "duration": float(duration),
+        "sample_period": float(sample_period), "wheelbase": float(wheelbase),
+        "samples": len(reference), "start_time_ns": int(reference.start_time_ns),
+        "end_time_ns": int(reference.end_time_ns),
+        "head_samples": len(head), "head_end_ns": int(head.end_time_ns)}, sort_keys=True)
+
+
+def spec_to_trajectory(text: str) -> tuple[Any | None, str]:
+    """The ``CurveTrajectory`` a ``reference_spec`` describes, built by the very call the planner
+    and the headless runner make (so its samples are theirs, bit for bit), or ``(None, reason)``.
+    The result carries the spec as ``.spec``. Never raises."""
+    try:
+        spec = json.loads(text)
+        if not isinstance(spec, dict) or spec.get("format") != SPEC_FORMAT:
+            return None, f"not a {SPEC_FORMAT} JSON object"
+        if spec.get("kind") != "trajectory":
+            return None, f"spec kind must be trajectory, got {spec.get('kind')!r}"
+        missing = [k for k in _SPEC_KEYS + ("samples",) if k not in spec]
+        if missing:
+            return None, f"spec lacks {', '.join(missing)}"
+        if not isinstance(spec["params"], dict):
+            return None, "spec params must be a mapping"
+        from car_control.reference_builder import build_reference
+
+        reference = build_reference(
+            "trajectory", spec["curve"], spec["params"], float(spec["start_time"]), spec["direction"],
+            wheelbase=float(spec["wheelbase"]), sample_period=float(spec["sample_period"]),
+            duration=float(spec["duration"]))
+        if len(reference) != spec["samples"]:
+            return None, f"spec says {spec['samples']} samples, it builds {len(reference)}"
+        reference.spec = spec
+        return reference, ""
+    except Exception as exc:  # noqa: BLE001 - a parser never raises
+        return None, f"malformed reference spec: {type(exc).__name__}: {exc}"
+
+
+def is_head_of(trajectory: Any, reference: Any) -> bool:
+    """True when ``trajectory`` (a received table) is the head the planner published beside the
+    spec of ``reference`` (same start, node count and last node time)."""
+    spec = getattr(reference, "spec", None)
+    if not spec:
+        return False
+    return (int(trajectory.start_time_ns) == spec.get("start_time_ns")
+            and len(trajectory) == spec.get("head_samples")
+            and int(trajectory.end_time_ns) == spec.get("head_end_ns"))
 
 
 # --------------------------------------------------------------------------- path

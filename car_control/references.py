@@ -9,8 +9,11 @@
   law ``sigma(t)`` (e.g. :class:`RestToRestTiming`), for motions that start or end at rest: the
   reference is computed in sigma (eq. (25) and the sigma forms of (22)-(24)) and
   ``v_di(t) = w_di(sigma(t)) sigma'(t)``, so it stays defined where ``v_d1 = 0``.
-- :class:`SampledTrajectory`: the table form of a trajectory (what the planner sends over ROS and
-  the controller rebuilds); both the headless runner and the ROS controller sample the same table.
+- :class:`SampledTrajectory`: the table form of a trajectory (what a trajectory message carries;
+  the controller interpolates a received ``reference_trajectory`` with it).
+- :class:`CurveTrajectory`: the same table of a curve, evaluated lazily in bounded chunks (O(1)
+  to build, O(chunk) memory whatever the run's length); the headless runner and the ROS
+  controller (from the planner's ``reference_spec``) both sample this object.
 
 Notation: ``N = yd'' xd' - xd'' yd'``, ``N' = yd''' xd' - xd''' yd'``, ``v = +-sqrt(xd'^2 + yd'^2)``.
 """
@@ -316,33 +319,19 @@ class SampledTrajectory:
     @classmethod
     def from_curve(cls, curve: Any, start_time: float, duration: float, sample_period: float,
                    wheelbase: float) -> "SampledTrajectory":
-        """Sample ``curve`` (curve time 0 at sim time ``start_time``) every ``sample_period`` s over
-        ``[0, duration]`` (the last node is exactly at ``duration``). Theta and its rates come from
-        (22) via :func:`heading_rates`; ``wheelbase`` (m) is validated for the consumer's (23)-(24)."""
-        for name, value, ok in (("start_time", start_time, math.isfinite(start_time)),
-                                ("duration", duration, math.isfinite(duration) and duration > 0),
-                                ("sample_period", sample_period, math.isfinite(sample_period) and sample_period > 0),
-                                ("wheelbase", wheelbase, math.isfinite(wheelbase) and wheelbase > 0)):
-            if not ok:
-                raise ValueError(f"{name} must be {'finite' if name == 'start_time' else '> 0'}, got {value!r}")
-        period_ns = int(round(sample_period * 1e9))
-        duration_ns = int(round(duration * 1e9))
-        if period_ns <= 0:
-            raise ValueError(f"sample_period must be >= 1 ns, got {sample_period!r}")
-        times = list(range(0, duration_ns, period_ns))
-        if not times or times[-1] != duration_ns:
-            times.append(duration_ns)
-        rows = []
-        for k in times:
-            s = curve.sample(k * 1e-9)
-            theta, dtheta, ddtheta = heading_rates(s)
-            rows.append((s.x, s.y, theta, s.dx, s.dy, dtheta, s.ddx, s.ddy, ddtheta))
-        data = np.array(rows, dtype=np.float64).T
-        return cls(np.array(times, dtype=np.int64), *data, start_time_ns=int(round(start_time * 1e9)),
-                   direction=int(getattr(curve, "direction", 1)))
+        """The whole table of ``curve`` (curve time 0 at sim time ``start_time``) sampled every
+        ``sample_period`` s over ``[0, duration]`` (the last node exactly at ``duration``): the
+        eager form of :class:`CurveTrajectory`, whose nodes it takes (same values, bit for bit)."""
+        lazy = CurveTrajectory(curve, start_time, duration, sample_period, wheelbase)
+        return lazy.window(0, len(lazy))
 
     def __len__(self) -> int:
         return len(self._t)
+
+    @property
+    def end_time_ns(self) -> int:
+        """Sim time of the last node, ns."""
+        return self.start_time_ns + self._t[-1]
 
     def sample(self, t: float) -> ReferenceSample:
         """The flat output at ABSOLUTE sim time ``t`` (s); see the class docstring."""
@@ -372,6 +361,183 @@ class SampledTrajectory:
         out = {"times_ns": self.times_ns}
         out.update({name: getattr(self, name) for name in _COLUMNS})
         return out
+
+
+# --------------------------------------------------------------------------------------------
+# The lazy table: the same nodes, evaluated in bounded chunks
+# --------------------------------------------------------------------------------------------
+#: Nodes per chunk of a :class:`CurveTrajectory` (each chunk ~ 11 columns x 2048 floats, ~200 kB).
+CHUNK_NODES = 2048
+#: Chunks a :class:`CurveTrajectory` keeps (the oldest computed is dropped first).
+CACHED_CHUNKS = 4
+
+
+def _check_curve_table(start_time: float, duration: float, sample_period: float, wheelbase: float) -> None:
+    for name, value, ok in (("start_time", start_time, math.isfinite(start_time)),
+                            ("duration", duration, math.isfinite(duration) and duration > 0),
+                            ("sample_period", sample_period, math.isfinite(sample_period) and sample_period > 0),
+                            ("wheelbase", wheelbase, math.isfinite(wheelbase) and wheelbase > 0)):
+        if not ok:
+            raise ValueError(f"{name} must be {'finite' if name == 'start_time' else '> 0'}, got {value!r}")
+
+
+class CurveTrajectory:
+    """The table of a curve sampled every ``sample_period`` over ``[0, duration]``, evaluated lazily.
+
+    The nodes are those of :meth:`SampledTrajectory.from_curve`: node ``i`` at
+    ``times_ns[i] = min(i period_ns, duration_ns)`` (the last node exactly at ``duration``) holds
+    ``(x, y, theta, dx, dy, dtheta, ddx, ddy, ddtheta)`` of ``curve.sample(times_ns[i] 1e-9)`` and
+    :func:`heading_rates`. :meth:`sample` follows :meth:`SampledTrajectory.sample` operation for
+    operation (same interpolation, same central differences of (ddx, ddy) for the third
+    derivatives, one-sided at the two ends, same holds outside the table), so a lazy trajectory and
+    the eager table of the same curve give identical samples, bit for bit.
+
+    Nodes are computed in chunks of ``chunk_nodes`` (plus the two neighbours the central
+    differences need) when first sampled; at most ``cached_chunks`` chunks are kept. Memory is
+    O(chunk) and construction O(1), whatever the duration: the headless runner, the metrics and the
+    ROS controller (rebuilding it from the planner's ``reference_spec``) all hold this object.
+    """
+
+    def __init__(self, curve: Any, start_time: float, duration: float, sample_period: float,
+                 wheelbase: float, chunk_nodes: int = CHUNK_NODES, cached_chunks: int = CACHED_CHUNKS):
+        _check_curve_table(start_time, duration, sample_period, wheelbase)
+        period_ns = int(round(sample_period * 1e9))
+        duration_ns = int(round(duration * 1e9))
+        if period_ns <= 0:
+            raise ValueError(f"sample_period must be >= 1 ns, got {sample_period!r}")
+        if chunk_nodes < 2 or cached_chunks < 2:
+            raise ValueError("chunk_nodes and cached_chunks must be >= 2")
+        self.curve = curve
+        self.period_ns = period_ns
+        self.duration_ns = duration_ns
+        # range(0, duration_ns, period_ns) plus the last node at duration_ns (from_curve's nodes).
+        regular = -(-duration_ns // period_ns) if duration_ns > 0 else 0
+        self._n = regular + 1 if regular else 1
+        self.start_time_ns = int(round(start_time * 1e9))
+        self.start_time = self.start_time_ns * 1e-9
+        self.direction = 1 if int(getattr(curve, "direction", 1)) >= 0 else -1
+        last = self.node_time_ns(self._n - 1)
+        self.duration = float(last) * 1e-9 if self._n > 1 else 0.0
+        self.end_time_ns = self.start_time_ns + last
+        self.chunk_nodes = int(chunk_nodes)
+        self.cached_chunks = int(cached_chunks)
+        self._chunks: dict[int, tuple[list[int], list[list[float]], list[float], list[float]]] = {}
+        self.chunks_computed = 0
+        self.spec: dict[str, Any] | None = None   # the reference_spec it was built from, if any
+
+    def __len__(self) -> int:
+        return self._n
+
+    def node_time_ns(self, i: int) -> int:
+        """``times_ns[i]``: ns from the start of node ``i``."""
+        if self._n == 1:
+            return 0 if self.duration_ns <= 0 else self.duration_ns
+        return min(i * self.period_ns, self.duration_ns) if i < self._n - 1 else self.duration_ns
+
+    @property
+    def nodes_held(self) -> int:
+        """Nodes currently in memory (bounded by ``cached_chunks * (chunk_nodes + 2)``)."""
+        return sum(len(c[0]) for c in self._chunks.values())
+
+    # -- node evaluation ------------------------------------------------------------------------
+    def _rows(self, first: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        """(times_ns, 9 x m columns) of nodes ``first .. stop-1``, as from_curve computes them."""
+        times = [self.node_time_ns(i) for i in range(first, stop)]
+        rows = []
+        sample = self.curve.sample
+        for k in times:
+            s = sample(k * 1e-9)
+            theta, dtheta, ddtheta = heading_rates(s)
+            rows.append((s.x, s.y, theta, s.dx, s.dy, dtheta, s.ddx, s.ddy, ddtheta))
+        return np.array(times, dtype=np.int64), np.array(rows, dtype=np.float64).T
+
+    def _jerk(self, times: np.ndarray, values: np.ndarray, lo: int, hi: int) -> np.ndarray:
+        """Central differences of ``values`` (a chunk with ``lo``/``hi`` neighbours) exactly as
+        :meth:`SampledTrajectory._central_difference` over the whole table; ``lo``/``hi`` are 1 when
+        the chunk has its neighbour before/after, 0 at the table's ends."""
+        n = self._n
+        m = values.size - lo - hi
+        if n < 2:
+            return np.zeros(m)
+        t = times.astype(np.float64) * 1e-9
+        out = np.empty(values.size)
+        out[1:-1] = (values[2:] - values[:-2]) / (t[2:] - t[:-2])
+        if lo == 0:
+            out[0] = (values[1] - values[0]) / (t[1] - t[0])
+        if hi == 0:
+            out[-1] = (values[-1] - values[-2]) / (t[-1] - t[-2])
+        return out[lo:lo + m]
+
+    def _chunk(self, c: int) -> tuple[list[int], list[list[float]], list[float], list[float]]:
+        got = self._chunks.get(c)
+        if got is not None:
+            return got
+        first = c * self.chunk_nodes
+        stop = min(first + self.chunk_nodes, self._n)
+        lo = 1 if first > 0 else 0
+        hi = 1 if stop < self._n else 0
+        times, data = self._rows(first - lo, stop + hi)
+        dddx = self._jerk(times, data[6], lo, hi)
+        dddy = self._jerk(times, data[7], lo, hi)
+        inner = slice(lo, lo + stop - first)
+        got = ([int(v) for v in times[inner]], [col[inner].tolist() for col in data],
+               dddx.tolist(), dddy.tolist())
+        if len(self._chunks) >= self.cached_chunks:
+            del self._chunks[next(iter(self._chunks))]
+        self._chunks[c] = got
+        self.chunks_computed += 1
+        return got
+
+    def _node(self, i: int) -> tuple[int, list[float], float, float]:
+        """(times_ns[i], its 9 column values, dddx[i], dddy[i])."""
+        c, j = divmod(i, self.chunk_nodes)
+        t, cols, dddx, dddy = self._chunk(c)
+        return t[j], [col[j] for col in cols], dddx[j], dddy[j]
+
+    def _index(self, k: int) -> int:
+        """bisect_right(times_ns, k) - 1, for the table's regular node times."""
+        if k < 0:
+            return -1
+        if k >= self.duration_ns:
+            return self._n - 1
+        return min(k // self.period_ns, self._n - 2)
+
+    # -- the SampledTrajectory interface --------------------------------------------------------
+    def sample(self, t: float) -> ReferenceSample:
+        """The flat output at ABSOLUTE sim time ``t`` (s); as :meth:`SampledTrajectory.sample`."""
+        k = int(round(t * 1e9)) - self.start_time_ns
+        i = self._index(k)
+        if i < 0:
+            i = 0
+        ti, vals, dddx, dddy = self._node(i)
+        if not (i >= self._n - 1 or k == ti or k < ti):
+            t1, nxt, dddx1, dddy1 = self._node(i + 1)
+            f = (k - ti) / (t1 - ti)
+            theta0 = vals[2]
+            vals = [a + f * (b - a) for a, b in zip(vals, nxt)]
+            vals[2] = theta0 + f * _wrap(nxt[2] - theta0)
+            dddx = dddx + f * (dddx1 - dddx)
+            dddy = dddy + f * (dddy1 - dddy)
+        x, y, theta, dx, dy, _dth, ddx, ddy, _ddth = vals
+        along = dx * math.cos(theta) + dy * math.sin(theta)
+        direction = self.direction
+        if abs(along) > ZERO_SPEED:
+            direction = 1 if along > 0 else -1
+        return ReferenceSample(x, y, dx, dy, ddx, ddy, dddx, dddy, direction=direction, theta=theta)
+
+    def window(self, first: int, stop: int) -> SampledTrajectory:
+        """Nodes ``first .. stop-1`` as an eager :class:`SampledTrajectory` (same start time and
+        direction; exact node values; its own end nodes use one-sided differences)."""
+        first = max(0, int(first))
+        stop = min(self._n, int(stop))
+        if stop <= first:
+            raise ValueError(f"empty window [{first}, {stop}) of a {self._n}-node trajectory")
+        times, data = self._rows(first, stop)
+        return SampledTrajectory(times, *data, start_time_ns=self.start_time_ns, direction=self.direction)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The whole table (materialised: O(duration); for tests and small references)."""
+        return self.window(0, self._n).columns()
 
 
 def tracking_errors(state: Sequence[float], ref: CarReference) -> dict[str, float]:

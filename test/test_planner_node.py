@@ -1,6 +1,7 @@
 """The planner node at topic level: a separate process, this test as an ordinary rclpy client."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -12,11 +13,13 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.parameter import Parameter
+from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_control.planner_node import LATCHED, parse_curve_params, planner_arguments
 from car_control.reference_builder import build_reference
-from car_control.reference_messages import msg_to_goal, msg_to_path_points, msg_to_trajectory
+from car_control.reference_messages import (HEAD_SAMPLES, SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path_points,
+                                            msg_to_trajectory, spec_to_trajectory)
 from car_tools.processes import wait_until
 
 START_TIMEOUT = 30.0  # s: a loaded 2-core machine starts Python + rclpy slowly
@@ -95,8 +98,9 @@ def test_late_subscriber_gets_latched_trajectory_then_changes_republish(client, 
     assert spin_until(client, lambda: traj_in.msgs, START_TIMEOUT), "no latched reference_trajectory"
     received, reason = msg_to_trajectory(traj_in.msgs[-1])
     assert reason == ""
-    headless = build_reference("trajectory", "sinusoid", params, 0.25, "backward", wheelbase=1.0,
-                               sample_period=0.01, duration=2.0)
+    lazy = build_reference("trajectory", "sinusoid", params, 0.25, "backward", wheelbase=1.0,
+                           sample_period=0.01, duration=2.0)
+    headless = lazy.window(0, len(lazy))   # 176 nodes: all of them fit in the published head
     assert np.array_equal(received.times_ns, headless.times_ns)
     assert received.start_time_ns == headless.start_time_ns and received.direction == -1
     for name in ("x", "y", "dx", "dy", "ddx", "ddy", "dtheta", "ddtheta"):
@@ -157,3 +161,28 @@ def test_bad_value_at_start_up_exits_with_message(processes, tmp_path):
     processes.stop_all()
     log = (tmp_path / "logs" / "bad_planner.log").read_text()
     assert "duration" in log and "> 0" in log
+
+
+def test_a_ten_minute_trajectory_is_published_bounded_and_exact(client, processes):
+    """Finding 7: the planner of a 600 s run at 1 kHz (600k samples) used to build and publish all
+    of them in one message (minutes, GBs). Now it publishes a bounded head of the table and a spec
+    from which the controller rebuilds the very object the headless runner samples."""
+    processes.start_node("planner", planner_arguments("trajectory", "sinusoid", {}, duration=600.0,
+                                                      sample_period=0.001, use_sim_time=False))
+    traj_in = Inbox(client, MultiDOFJointTrajectory, "reference_trajectory", LATCHED)
+    spec_in = Inbox(client, String, SPEC_TOPIC, LATCHED)
+    assert spin_until(client, lambda: (traj_in.msgs and spec_in.msgs) or processes.check_alive(),
+                      START_TIMEOUT), "no latched reference_trajectory and reference_spec"
+    assert len(traj_in.msgs[-1].points) == HEAD_SAMPLES      # bounded, whatever the duration
+    rebuilt, reason = spec_to_trajectory(spec_in.msgs[-1].data)
+    assert reason == "" and len(rebuilt) == 600_001
+    head, _ = msg_to_trajectory(traj_in.msgs[-1])
+    assert is_head_of(head, rebuilt)
+    headless = build_reference("trajectory", "sinusoid", {}, wheelbase=1.0, sample_period=0.001, duration=600.0)
+    for t in (0.0, 0.0015, 1.0, 299.9995, 599.999, 600.0, 700.0):
+        assert rebuilt.sample(t) == headless.sample(t)
+    for t in (0.0, 0.5, 1.9975):     # the head: the first nodes (theta via a quaternion; last node one-sided)
+        a, b = head.sample(t), headless.sample(t)
+        assert dataclasses.replace(a, theta=0.0) == dataclasses.replace(b, theta=0.0)
+        assert abs(a.theta - b.theta) < 1e-15
+    processes.check_alive()

@@ -16,7 +16,7 @@ pytest.importorskip("car_control.path")
 
 from car_control.curves import make_curve  # noqa: E402
 from car_control.path import PathSequence, SampledPath  # noqa: E402
-from car_control.references import SampledTrajectory  # noqa: E402
+from car_control.references import CurveTrajectory, SampledTrajectory  # noqa: E402
 
 CIRCLE = {"radius": 2.0, "angular_velocity": 0.5}
 
@@ -45,7 +45,7 @@ def test_bad_arguments_are_refused(kwargs, match):
 def test_trajectory_covers_the_run_in_absolute_time():
     ref = build_reference("trajectory", "circle", CIRCLE, start_time=1.0, wheelbase=1.0,
                           sample_period=0.01, duration=6.0)
-    assert isinstance(ref, SampledTrajectory)
+    assert isinstance(ref, (CurveTrajectory, SampledTrajectory))
     curve = make_curve("circle", CIRCLE, "forward")
     for t in (1.0, 2.5, 6.0):  # sim time t is curve time t - 1
         s, c = ref.sample(t), curve.sample(t - 1.0)
@@ -111,3 +111,20 @@ def test_path_from_points_rebuilds_the_same_path():
     assert again.s == built.s and again.c == built.c and again.closed == built.closed
     with pytest.raises(ValueError, match="at least 3"):
         path_from_points([0.0, 1.0], [0.0, 0.0])
+
+
+def test_a_ten_minute_trajectory_costs_no_more_than_a_short_one():
+    """Finding 7 ("the reference grows with the run"): the trajectory of a 600 s run at 1 kHz
+    (600k samples) is built without evaluating its table, and sampling the whole run holds a
+    bounded number of nodes (chunks), the same as for a 10 s run."""
+    held = {}
+    for duration in (10.0, 600.0):
+        ref = build_reference("trajectory", "sinusoid", {}, wheelbase=1.0, sample_period=0.001, duration=duration)
+        assert len(ref) == int(round(duration / 0.001)) + 1
+        assert ref.nodes_held == 0                        # nothing evaluated at construction
+        peak = 0
+        for k in range(0, len(ref), 97):
+            ref.sample(k * 0.001)
+            peak = max(peak, ref.nodes_held)
+        held[duration] = peak
+    assert held[600.0] == held[10.0] <= 4 * (2048 + 2)

@@ -31,8 +31,9 @@ def _trajectory(curve="sinusoid", direction="forward", start_time=0.5, duration=
 @pytest.mark.parametrize("curve,direction", [("sinusoid", "forward"), ("circle", "backward"),
                                              ("eight", "forward"), ("cusp", "backward"), ("line", "backward")])
 def test_trajectory_round_trip_is_lossless(curve, direction):
-    traj = _trajectory(curve, direction)
-    msg = rm.trajectory_to_msg(traj)
+    lazy = _trajectory(curve, direction)
+    traj = lazy.window(0, len(lazy))      # the table the lazy reference evaluates, whole
+    msg = rm.trajectory_to_msg(lazy)
     assert msg.header.frame_id == "odom" and list(msg.joint_names) == ["base_link"]
     assert rm.time_to_ns(msg.header.stamp) == traj.start_time_ns == 500_000_000
     back, reason = rm.msg_to_trajectory(_wire(msg))
@@ -45,7 +46,7 @@ def test_trajectory_round_trip_is_lossless(curve, direction):
         np.testing.assert_allclose(getattr(back, name), getattr(traj, name), rtol=0, atol=tol, err_msg=name)
     # What the controller samples is what the headless run samples.
     for t in np.linspace(0.0, 4.0, 301):
-        a, b = traj.sample(float(t)), back.sample(float(t))
+        a, b = lazy.sample(float(t)), back.sample(float(t))
         assert a.direction == b.direction
         for f in ("x", "y", "dx", "dy", "ddx", "ddy", "dddx", "dddy", "theta"):
             assert abs(getattr(a, f) - getattr(b, f)) <= 1e-12, (t, f)

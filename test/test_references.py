@@ -150,3 +150,52 @@ def test_sampled_trajectory_rebuilt_from_columns_gives_same_samples():
                                 start_time_ns=table.start_time_ns, direction=table.direction)
     for t in (0.5, 0.5137, 1.9, 2.5):
         assert rebuilt.sample(t) == table.sample(t)
+
+
+def _old_eager_table(curve, start_time, duration, sample_period):
+    """The table as SampledTrajectory.from_curve built it before the lazy table (a Python loop
+    over every node), kept here as the reference the lazy table must equal bit for bit."""
+    from car_control.references import heading_rates
+
+    period_ns = int(round(sample_period * 1e9))
+    duration_ns = int(round(duration * 1e9))
+    times = list(range(0, duration_ns, period_ns))
+    if not times or times[-1] != duration_ns:
+        times.append(duration_ns)
+    rows = []
+    for k in times:
+        s = curve.sample(k * 1e-9)
+        theta, dtheta, ddtheta = heading_rates(s)
+        rows.append((s.x, s.y, theta, s.dx, s.dy, dtheta, s.ddx, s.ddy, ddtheta))
+    data = np.array(rows, dtype=np.float64).T
+    return SampledTrajectory(np.array(times, dtype=np.int64), *data, start_time_ns=int(round(start_time * 1e9)),
+                             direction=int(getattr(curve, "direction", 1)))
+
+
+@pytest.mark.parametrize("name, direction, start, duration, period", [
+    ("circle", "forward", 2.0, 3.0, 0.01),
+    ("sinusoid", "backward", 0.25, 10.0, 0.001),
+    ("cusp", "forward", 0.0, 5.0037, 0.0013),      # last node off the regular grid
+    ("eight", "forward", 0.0, 0.0005, 0.001),      # two nodes
+    ("line", "forward", 0.3, 3.0, 0.001),
+])
+def test_lazy_table_equals_the_eager_table_bit_for_bit(name, direction, start, duration, period):
+    from car_control.references import CurveTrajectory
+
+    curve = make_curve(name, None, direction)
+    old = _old_eager_table(curve, start, duration, period)
+    rng = np.random.default_rng(7)
+    times = [float(t) for t in rng.uniform(start - 1.0, start + duration + 1.0, 1500)]
+    times += [start + i * period for i in range(0, int(duration / period) + 2, 5)] + [start, start + duration]
+    expected = [old.sample(t) for t in times]
+    for chunk in (2, 3, 7, 2048):     # chunk boundaries everywhere, and the default
+        lazy = CurveTrajectory(curve, start, duration, period, 1.0, chunk_nodes=chunk)
+        assert len(lazy) == len(old) and lazy.end_time_ns == old.end_time_ns
+        assert [lazy.sample(t) for t in times] == expected
+        assert lazy.nodes_held <= lazy.cached_chunks * (chunk + 2)
+    eager = SampledTrajectory.from_curve(curve, start, duration, period, 1.0)
+    for key, column in old.columns().items():
+        assert np.array_equal(eager.columns()[key], column)
+        assert np.array_equal(lazy.columns()[key], column)
+    head = lazy.window(0, 3)
+    assert np.array_equal(head.x, old.x[:3]) and head.start_time_ns == old.start_time_ns
