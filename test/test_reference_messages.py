@@ -152,3 +152,82 @@ def test_goal_round_trip_and_refusals():
     bad = rm.goal_to_msg(goal)
     bad.pose.position.x = float("nan")
     assert rm.msg_to_goal(bad) == (None, "non-finite goal pose")
+
+
+# --------------------------------------------------------------------------- serialized trajectories
+@pytest.mark.parametrize("frame_id", ["odom", "od", "map_0"])   # both alignments of the points
+def test_cdr_reader_reads_the_planner_layout_with_numpy_and_equals_the_message_reader(frame_id):
+    traj = _trajectory("eight", "backward", duration=2.5)
+    data = serialize_message(rm.trajectory_to_msg(traj, frame_id=frame_id))
+    assert rm._fast_cdr_columns(data) is not None          # no Python object per point
+    fast, reason = rm.trajectory_arrays_from_cdr(data)
+    slow, reason_slow = rm.trajectory_arrays_from_msg(deserialize_message(data, MultiDOFJointTrajectory))
+    assert reason == reason_slow == ""
+    assert fast.keys() == slow.keys()
+    for key in fast:
+        assert np.array_equal(fast[key], slow[key]), key
+    back, _ = rm.msg_to_trajectory(data)
+    assert back.sample(1.2345) == rm.msg_to_trajectory(deserialize_message(data, MultiDOFJointTrajectory))[0].sample(1.2345)
+
+
+@pytest.mark.parametrize("label,msg,expected", list(_bad_trajectory_msgs()), ids=lambda v: v if isinstance(v, str) else "")
+def test_malformed_serialized_trajectory_refused_with_the_same_reason(label, msg, expected):
+    value, reason = rm.msg_to_trajectory(serialize_message(msg))
+    assert value is None and expected in reason, reason
+    value, reason = rm.msg_to_trajectory(b"\x00\x01\x00\x00garbage")
+    assert value is None and "malformed trajectory" in reason
+
+
+def test_a_big_serialized_trajectory_is_read_without_a_python_object_per_point():
+    """Finding 7: rclpy's deserialization of a 30k-90k point trajectory blocked the controller for
+    seconds; the planner's layout is now read with numpy views (the fast path is taken)."""
+    traj = _trajectory("sinusoid", "forward", start_time=0.0, duration=100.0)     # 100k samples
+    data = serialize_message(rm.trajectory_to_msg(traj))
+    columns = rm._fast_cdr_columns(data)
+    assert columns is not None and columns[0].size == 100_001
+    back, reason = rm.msg_to_trajectory(data)
+    assert reason == "" and len(back) == 100_001
+    for t in (0.0, 12.3456, 99.9985):
+        a, b = traj.sample(t), back.sample(t)
+        assert (a.x, a.y, a.dx, a.dy, a.ddx, a.ddy, a.dddx, a.dddy) == (b.x, b.y, b.dx, b.dy, b.ddx, b.ddy, b.dddx, b.dddy)
+
+
+# --------------------------------------------------------------------------- reference spec
+def test_spec_rebuilds_the_headless_trajectory_bit_for_bit():
+    params = {"amplitude": 0.5, "angular_frequency": 2.0}
+    ref = build_reference("trajectory", "sinusoid", params, 0.25, "backward", wheelbase=1.0,
+                          sample_period=0.001, duration=600.0)
+    head = ref.window(0, rm.HEAD_SAMPLES)
+    text = rm.trajectory_spec("sinusoid", params, 0.25, "backward", 600.0, 0.001, 1.0, ref, head)
+    back, reason = rm.spec_to_trajectory(text)
+    assert reason == "" and len(back) == len(ref) == 599_751
+    for t in (0.0, 0.25, 0.2505, 100.0001, 599.9999, 600.0, 1e4):
+        assert back.sample(t) == ref.sample(t)
+    received, _ = rm.msg_to_trajectory(serialize_message(rm.trajectory_to_msg(head)))
+    assert rm.is_head_of(received, back) and not rm.is_head_of(received, ref)   # ref has no spec
+    other, _ = rm.msg_to_trajectory(serialize_message(rm.trajectory_to_msg(ref.window(0, 100))))
+    assert not rm.is_head_of(other, back)
+
+
+@pytest.mark.parametrize("text,expected", [
+    ("not json", "malformed reference spec"),
+    ("[1, 2]", "not a car_like_robot/reference_spec/1"),
+    ('{"format": "car_like_robot/reference_spec/1", "kind": "path"}', "kind must be trajectory"),
+    ('{"format": "car_like_robot/reference_spec/1", "kind": "trajectory", "curve": "line"}', "spec lacks"),
+])
+def test_malformed_spec_refused_with_reason(text, expected):
+    value, reason = rm.spec_to_trajectory(text)
+    assert value is None and expected in reason, reason
+
+
+def test_spec_with_bad_values_is_refused_not_raised():
+    ref = build_reference("trajectory", "line", {}, wheelbase=1.0, sample_period=0.01, duration=1.0)
+    good = rm.trajectory_spec("line", {}, 0.0, "forward", 1.0, 0.01, 1.0, ref, ref.window(0, 10))
+    import json
+
+    for key, value, expected in (("params", {"bogus": 1}, "bogus"), ("sample_period", -1.0, "sample_period"),
+                                 ("samples", 7, "spec says 7 samples"), ("curve", "spiral", "spiral")):
+        spec = json.loads(good)
+        spec[key] = value
+        back, reason = rm.spec_to_trajectory(json.dumps(spec))
+        assert back is None and expected in reason, reason
