@@ -2,7 +2,22 @@
 
 The three reference topics of design.md, each latched (TRANSIENT_LOCAL):
 
+``reference_spec`` (std_msgs/String, JSON) <-> the planner's trajectory as a lazy ``CurveTrajectory``
+    - ``{"format": "car_like_robot/reference_spec/1", "kind": "trajectory", "curve", "params",
+      "start_time", "direction", "duration", "sample_period", "wheelbase", "samples",
+      "start_time_ns", "end_time_ns", "head_samples", "head_end_ns"}``: the arguments of
+      ``reference_builder.build_reference`` (floats written exactly), the table's node count and
+      end, and the size and last node time of the head published on ``reference_trajectory``.
+    - The receiver builds the trajectory with that very call (:func:`spec_to_trajectory`), so it
+      samples exactly what the planner and the headless runner sample; the message and the object
+      are O(1) in the run's duration. A ``reference_trajectory`` matching the spec's head
+      (:func:`is_head_of`) is then redundant; any other trajectory stands on its own.
+
 ``reference_trajectory`` (trajectory_msgs/MultiDOFJointTrajectory) <-> :class:`SampledTrajectory`
+    - From the planner: the table's first ``HEAD_SAMPLES`` (2000) nodes (all of them if fewer),
+      exact, so its size is bounded; from another publisher: any length. Read from the CDR bytes
+      (:func:`trajectory_arrays_from_cdr`, numpy views for the single-joint layout, rclpy's
+      deserializer otherwise) or from a message object; both give the same arrays.
     - ``joint_names = ["base_link"]``; ``header.frame_id = "odom"``;
       ``header.stamp`` = the trajectory's start time (``start_time_ns``, sim time);
     - one point per sample ``i``: ``time_from_start = times_ns[i]`` (exact integer ns),

@@ -370,6 +370,10 @@ class SampledTrajectory:
 CHUNK_NODES = 2048
 #: Chunks a :class:`CurveTrajectory` keeps (the oldest computed is dropped first).
 CACHED_CHUNKS = 4
+#: Nodes of the next chunk a :class:`CurveTrajectory` evaluates ahead per ``sample`` call, so that
+#: a loop sampling it in time order pays a few microseconds per step instead of a whole chunk
+#: (~10 ms) every ``CHUNK_NODES`` steps (a missed period at 1 kHz in realtime).
+PREFETCH_PER_SAMPLE = 2
 
 
 def _check_curve_table(start_time: float, duration: float, sample_period: float, wheelbase: float) -> None:
@@ -393,13 +397,16 @@ class CurveTrajectory:
     the eager table of the same curve give identical samples, bit for bit.
 
     Nodes are computed in chunks of ``chunk_nodes`` (plus the two neighbours the central
-    differences need) when first sampled; at most ``cached_chunks`` chunks are kept. Memory is
+    differences need) when first sampled; at most ``cached_chunks`` chunks are kept. While a
+    chunk is being sampled, each call also evaluates ``prefetch`` nodes of the next one, so time-
+    ordered sampling never waits for a whole chunk (same values: the same node function). Memory is
     O(chunk) and construction O(1), whatever the duration: the headless runner, the metrics and the
     ROS controller (rebuilding it from the planner's ``reference_spec``) all hold this object.
     """
 
     def __init__(self, curve: Any, start_time: float, duration: float, sample_period: float,
-                 wheelbase: float, chunk_nodes: int = CHUNK_NODES, cached_chunks: int = CACHED_CHUNKS):
+                 wheelbase: float, chunk_nodes: int = CHUNK_NODES, cached_chunks: int = CACHED_CHUNKS,
+                 prefetch: int = PREFETCH_PER_SAMPLE):
         _check_curve_table(start_time, duration, sample_period, wheelbase)
         period_ns = int(round(sample_period * 1e9))
         duration_ns = int(round(duration * 1e9))
@@ -423,6 +430,8 @@ class CurveTrajectory:
         self.cached_chunks = int(cached_chunks)
         self._chunks: dict[int, tuple[list[int], list[list[float]], list[float], list[float]]] = {}
         self.chunks_computed = 0
+        self.prefetch = max(0, int(prefetch))
+        self._ahead: tuple[int, list[int], list[tuple]] | None = None   # (chunk, node times, rows so far)
         self.spec: dict[str, Any] | None = None   # the reference_spec it was built from, if any
 
     def __len__(self) -> int:
@@ -440,16 +449,38 @@ class CurveTrajectory:
         return sum(len(c[0]) for c in self._chunks.values())
 
     # -- node evaluation ------------------------------------------------------------------------
+    def _row(self, k: int) -> tuple[float, ...]:
+        """The 9 column values of the node at ``k`` ns from the start, as from_curve computes them."""
+        s = self.curve.sample(k * 1e-9)
+        theta, dtheta, ddtheta = heading_rates(s)
+        return (s.x, s.y, theta, s.dx, s.dy, dtheta, s.ddx, s.ddy, ddtheta)
+
     def _rows(self, first: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
-        """(times_ns, 9 x m columns) of nodes ``first .. stop-1``, as from_curve computes them."""
+        """(times_ns, 9 x m columns) of nodes ``first .. stop-1``."""
         times = [self.node_time_ns(i) for i in range(first, stop)]
-        rows = []
-        sample = self.curve.sample
-        for k in times:
-            s = sample(k * 1e-9)
-            theta, dtheta, ddtheta = heading_rates(s)
-            rows.append((s.x, s.y, theta, s.dx, s.dy, dtheta, s.ddx, s.ddy, ddtheta))
-        return np.array(times, dtype=np.int64), np.array(rows, dtype=np.float64).T
+        return np.array(times, dtype=np.int64), np.array([self._row(k) for k in times], dtype=np.float64).T
+
+    def _chunk_span(self, c: int) -> tuple[int, int, int, int]:
+        """(first, stop, lo, hi): chunk ``c`` holds nodes first .. stop-1; lo/hi = 1 when it needs
+        the neighbour before/after for the central differences."""
+        first = c * self.chunk_nodes
+        stop = min(first + self.chunk_nodes, self._n)
+        return first, stop, (1 if first > 0 else 0), (1 if stop < self._n else 0)
+
+    def _prefetch(self, c: int) -> None:
+        """Evaluate ``prefetch`` nodes of chunk ``c`` (the one after the chunk being sampled)."""
+        if c * self.chunk_nodes >= self._n or c in self._chunks:
+            return
+        ahead = self._ahead
+        if ahead is None or ahead[0] != c:
+            first, stop, lo, hi = self._chunk_span(c)
+            ahead = self._ahead = (c, [self.node_time_ns(i) for i in range(first - lo, stop + hi)], [])
+        _, times, rows = ahead
+        for k in times[len(rows):len(rows) + self.prefetch]:
+            rows.append(self._row(k))
+        if len(rows) == len(times):
+            self._ahead = None
+            self._store(c, np.array(times, dtype=np.int64), np.array(rows, dtype=np.float64).T)
 
     def _jerk(self, times: np.ndarray, values: np.ndarray, lo: int, hi: int) -> np.ndarray:
         """Central differences of ``values`` (a chunk with ``lo``/``hi`` neighbours) exactly as
@@ -472,11 +503,20 @@ class CurveTrajectory:
         got = self._chunks.get(c)
         if got is not None:
             return got
-        first = c * self.chunk_nodes
-        stop = min(first + self.chunk_nodes, self._n)
-        lo = 1 if first > 0 else 0
-        hi = 1 if stop < self._n else 0
+        first, stop, lo, hi = self._chunk_span(c)
+        ahead = self._ahead
+        if ahead is not None and ahead[0] == c:      # finish what the prefetch began
+            self._ahead = None
+            times_list, rows = ahead[1], ahead[2]
+            rows += [self._row(k) for k in times_list[len(rows):]]
+            return self._store(c, np.array(times_list, dtype=np.int64), np.array(rows, dtype=np.float64).T)
         times, data = self._rows(first - lo, stop + hi)
+        return self._store(c, times, data)
+
+    def _store(self, c: int, times: np.ndarray, data: np.ndarray
+               ) -> tuple[list[int], list[list[float]], list[float], list[float]]:
+        """Finish chunk ``c`` from the rows of its nodes and neighbours, and cache it."""
+        first, stop, lo, hi = self._chunk_span(c)
         dddx = self._jerk(times, data[6], lo, hi)
         dddy = self._jerk(times, data[7], lo, hi)
         inner = slice(lo, lo + stop - first)
@@ -510,6 +550,8 @@ class CurveTrajectory:
         if i < 0:
             i = 0
         ti, vals, dddx, dddy = self._node(i)
+        if self.prefetch:
+            self._prefetch(i // self.chunk_nodes + 1)
         if not (i >= self._n - 1 or k == ti or k < ti):
             t1, nxt, dddx1, dddy1 = self._node(i + 1)
             f = (k - ti) / (t1 - ti)

@@ -27,8 +27,8 @@ from car_tools.placement import plan as plan_placement
 from car_tools.processes import ProcessGroup, ros_environment
 from car_tools.scenario import Scenario
 
-RECORDED_TOPICS = ["odom", "joint_states", "drive_cmd", "/clock", "/diagnostics", "reference_trajectory",
-                   "reference_path", "goal_pose", "cmd_vel", "initialpose"]
+RECORDED_TOPICS = ["odom", "joint_states", "drive_cmd", "/clock", "/diagnostics", "reference_spec",
+                   "reference_trajectory", "reference_path", "goal_pose", "cmd_vel", "initialpose"]
 
 
 def _p(name: str, value: Any) -> list[str]:

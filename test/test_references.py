@@ -199,3 +199,30 @@ def test_lazy_table_equals_the_eager_table_bit_for_bit(name, direction, start, d
         assert np.array_equal(lazy.columns()[key], column)
     head = lazy.window(0, 3)
     assert np.array_equal(head.x, old.x[:3]) and head.start_time_ns == old.start_time_ns
+
+
+def test_lazy_table_sampled_in_time_order_evaluates_a_few_nodes_per_call():
+    """After the first chunk, a loop sampling every node in order never pays for a whole chunk in
+    one call (a realtime period): the next chunk is evaluated ahead, ``prefetch`` nodes a call."""
+    from car_control.references import CurveTrajectory
+
+    class Counting:
+        def __init__(self, curve):
+            self.curve, self.calls = curve, 0
+            self.direction = curve.direction
+
+        def sample(self, t):
+            self.calls += 1
+            return self.curve.sample(t)
+
+    curve = Counting(make_curve("sinusoid"))
+    lazy = CurveTrajectory(curve, 0.0, 20.0, 0.001, 1.0, chunk_nodes=512, prefetch=2)
+    lazy.sample(0.0)
+    assert curve.calls == 513 + 2                   # the first chunk, its right neighbour, 2 ahead
+    worst = 0
+    for k in range(1, len(lazy)):
+        before = curve.calls
+        lazy.sample(k * 0.001)
+        worst = max(worst, curve.calls - before)
+    assert worst <= 2
+    assert lazy.nodes_held <= lazy.cached_chunks * (512 + 2)
