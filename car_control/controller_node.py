@@ -310,11 +310,12 @@ class ControllerNode(Node):
         # Raw: the hot path reads stamp, pose and steering straight from the CDR (car_sim.state_wire).
         self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, STATE_QOS, raw=True)
         self.js_sub = self.create_subscription(JointState, "joint_states", self._on_joint_states, STATE_QOS, raw=True)
-        # Raw: a big trajectory is read with numpy views (reference_messages.trajectory_arrays_from_cdr),
-        # not deserialized into Python point objects (seconds for 30k points).
+        # The spec first (a planner's spec usually arrives before its head then). Raw: a big
+        # trajectory is read with numpy views (reference_messages.trajectory_arrays_from_cdr), not
+        # deserialized into Python point objects (seconds for 30k points).
+        self.create_subscription(String, SPEC_TOPIC, self._on_spec, LATCHED)
         self.create_subscription(MultiDOFJointTrajectory, REFERENCE_TOPICS[ReferenceKind.TRAJECTORY],
                                  self._on_trajectory, LATCHED, raw=True)
-        self.create_subscription(String, SPEC_TOPIC, self._on_spec, LATCHED)
         self.create_subscription(Path, REFERENCE_TOPICS[ReferenceKind.PATH], self._on_path, LATCHED)
         self.create_subscription(PoseStamped, REFERENCE_TOPICS[ReferenceKind.GOAL], self._on_goal, LATCHED)
         self.add_on_set_parameters_callback(self._on_set_parameters)

@@ -12,6 +12,9 @@ The three reference topics of design.md, each latched (TRANSIENT_LOCAL):
       samples exactly what the planner and the headless runner sample; the message and the object
       are O(1) in the run's duration. A ``reference_trajectory`` matching the spec's head
       (:func:`is_head_of`) is then redundant; any other trajectory stands on its own.
+    - The planner publishes the spec before the head. Should a controller get the head first, it
+      answers from the head until the spec arrives: the same nodes, so the same samples up to the
+      head's last node (theta through the quaternion, to ~1e-16).
 
 ``reference_trajectory`` (trajectory_msgs/MultiDOFJointTrajectory) <-> :class:`SampledTrajectory`
     - From the planner: the table's first ``HEAD_SAMPLES`` (2000) nodes (all of them if fewer),
