@@ -424,6 +424,9 @@ class ControllerNode(Node):
             self.last_drop_reason = f"{SPEC_TOPIC}: {reason}"
             self.get_logger().warning(f"dropped {SPEC_TOPIC}: {reason}")
             return
+        # Evaluate the chunk the next state needs now, not on the state's hot path.
+        latest = self._latest_stamp()
+        trajectory.sample(trajectory.start_time if latest is None else latest * 1e-9)
         self._set_trajectory(trajectory, f"{len(trajectory)} samples from {SPEC_TOPIC} "
                                          f"({trajectory.spec['curve']})")
 
