@@ -8,10 +8,11 @@ at the end of stepping, the peak (``VmHWM``), and the growth after warm-up; then
 counts (states recorded vs expected, states without joint_states / command: messages lost),
 the wall time, and the start-up time to the first step.
 
-Start-up time to the first step = the run's ``wall_time_s`` (``car run`` starting its processes
-to the simulator's exit) minus the simulator's stepping time (its log: "finished ... in W s
-wall", from its first published state). It covers process start, DDS discovery and the
-reference hand-over; it must not depend on ``duration``.
+Start-up time to the first step = from launching ``car run`` to the later of the simulator's
+first published state (its log: "finished ... in W s wall" counts from it) and the controller
+taking in its reference (its log: "received reference_..."; in lockstep it holds the first state
+until then), both read from the nodes' log time stamps (wall clock). It covers process start,
+DDS discovery and the reference hand-over; it must not depend on ``duration``.
 
     python benchmarks/soak.py [--duration 600] [--scenario default] [--interval 1] [--warmup 30]
                               [--out DIR] [--json FILE]
@@ -84,13 +85,29 @@ def status_kb(pid: int, field: str) -> int | None:
     return None
 
 
-def sim_seconds(log_dir: Path) -> float | None:
-    """Wall seconds the simulator spent stepping (its 'finished ... in W s wall' line)."""
+_LOG = r"\[\w+\] \[([0-9.]+)\] \[{node}\]: "
+
+
+def sim_stepping(log_dir: Path) -> tuple[float | None, float | None]:
+    """(wall time stamp of the simulator's first published state, wall s it spent stepping), from
+    its 'finished ... in W s wall' log line."""
     try:
         text = (log_dir / "simulator.log").read_text(errors="replace")
     except OSError:
+        return None, None
+    m = re.search(_LOG.format(node="simulator") + r"finished at t=\S+ s after \d+ steps in ([0-9.]+) s wall", text)
+    if not m:
+        return None, None
+    return float(m.group(1)) - float(m.group(2)), float(m.group(2))
+
+
+def reference_taken(log_dir: Path) -> float | None:
+    """Wall time stamp of the controller's first 'received reference_...' log line."""
+    try:
+        text = (log_dir / "controller.log").read_text(errors="replace")
+    except OSError:
         return None
-    m = re.search(r"finished at t=\S+ s after \d+ steps in ([0-9.]+) s wall", text)
+    m = re.search(_LOG.format(node="controller") + r"received (reference_\w+|goal_pose)", text)
     return float(m.group(1)) if m else None
 
 
@@ -120,6 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     peaks: dict[str, int] = {}
     pids: dict[int, str] = {}
     t0 = time.monotonic()
+    launched = time.time()
     proc = subprocess.Popen(cmd, cwd=ROOT)
     series["car"] = []
     try:
@@ -149,24 +167,28 @@ def main(argv: list[str] | None = None) -> int:
         metrics = json.loads((out / "metrics.json").read_text()).get("run", {})
     except (OSError, ValueError):
         pass
-    stepping = sim_seconds(out / "logs")
+    first_state, stepping = sim_stepping(out / "logs")
+    taken = reference_taken(out / "logs")
     wall = metrics.get("wall_time_s")
-    startup = (wall - stepping) if (wall is not None and stepping is not None) else None
-    # Stepping began about `startup` s after the run started its processes (plus this script's
-    # own start of `car`, a second or so: the first sample of the planner marks it).
-    first_node = min((s[0][0] for n, s in series.items() if n != "car" and s), default=0.0)
-    step_start = first_node + (startup or 0.0)
-    step_end = step_start + (stepping or 0.0)
+    startup = None
+    if first_state is not None and taken is not None:
+        startup = max(first_state, taken) - launched
+    step_start = (startup or 0.0)
+    step_end = (first_state - launched + stepping) if first_state is not None and stepping else total
     warm = step_start + args.warmup
     report = {"command": " ".join(cmd), "exit_code": code, "total_wall_s": round(total, 1),
               "run_wall_s": wall, "stepping_wall_s": stepping,
+              "reference_taken_s": None if taken is None else round(taken - launched, 2),
+              "first_state_s": None if first_state is None else round(first_state - launched, 2),
               "startup_to_first_step_s": None if startup is None else round(startup, 2),
               "states": metrics.get("states"), "expected_states": metrics.get("expected_states"),
               "states_without_joint_states": metrics.get("states_without_joint_states"),
               "states_without_command": metrics.get("states_without_command"),
               "real_time_factor": metrics.get("real_time_factor"), "nodes": {}}
     print(f"[soak] exit {code}; total {total:.1f} s wall; run {wall} s; stepping {stepping} s; "
-          f"start-up to first step {report['startup_to_first_step_s']} s", flush=True)
+          f"after launch: simulator's first state {report['first_state_s']} s, controller took its "
+          f"reference {report['reference_taken_s']} s; start-up to first step "
+          f"{report['startup_to_first_step_s']} s", flush=True)
     print(f"{'process':12s} {'start MB':>9s} {'warm MB':>9s} {'end MB':>9s} {'peak MB':>9s} {'growth %':>9s}")
     for name in ("car", *NODES):
         s = series.get(name)
