@@ -167,10 +167,12 @@ def test_cdr_reader_reads_the_planner_layout_with_numpy_and_equals_the_message_r
     for key in fast:
         assert np.array_equal(fast[key], slow[key]), key
     back, _ = rm.msg_to_trajectory(data)
-    assert back.sample(1.2345) == rm.msg_to_trajectory(deserialize_message(data, MultiDOFJointTrajectory))[0].sample(1.2345)
+    via_objects, _ = rm.msg_to_trajectory(deserialize_message(data, MultiDOFJointTrajectory))
+    assert back.sample(1.2345) == via_objects.sample(1.2345)
 
 
-@pytest.mark.parametrize("label,msg,expected", list(_bad_trajectory_msgs()), ids=lambda v: v if isinstance(v, str) else "")
+@pytest.mark.parametrize("label,msg,expected", list(_bad_trajectory_msgs()),
+                         ids=lambda v: v if isinstance(v, str) else "")
 def test_malformed_serialized_trajectory_refused_with_the_same_reason(label, msg, expected):
     value, reason = rm.msg_to_trajectory(serialize_message(msg))
     assert value is None and expected in reason, reason
