@@ -66,7 +66,12 @@ Stepping:
 References: a missing reference gives a zero command (v1 = 0, v2 = 0). In lockstep the first state
 without a reference is held (not answered) for up to ``reference_timeout`` WALL seconds, so a
 latched reference arriving a moment after the simulator's first state does not change the run
-(deterministic start); after that, zero commands. A trajectory is stale once
+(deterministic start); after that, zero commands. Our planner publishes a trajectory as its
+``reference_spec`` (the whole reference, rebuilt exactly as headless builds it) plus a bounded head
+on ``reference_trajectory`` (:mod:`car_control.reference_messages`); while only the head has
+arrived and a ``reference_spec`` publisher is on the graph, a state is held the same way, so no
+state is answered from the head (whose end may lie before the state's time); after
+``reference_timeout`` the head is used (``answered_from_head``). A trajectory is stale once
 ``t > end + reference_timeout``: zero command. Malformed references (empty, non-finite,
 non-monotonic times) are dropped and counted, the previous one stays in use.
 
@@ -356,6 +361,7 @@ class ControllerNode(Node):
         self._first_state_ns: int | None = None   # stamp of the first state answered (late join)
         self.references: dict[ReferenceKind, Any] = {k: None for k in ReferenceKind}
         self._trajectory_end_s = math.inf
+        self._spec_expected = False   # a planner's head is in use and its reference_spec is coming
         self.counts: Counter[str] = Counter()   # states, commands, resent, strategy_calls, ...
         self.zero_reasons: Counter[str] = Counter()
         self.dropped: Counter[str] = Counter()
@@ -499,6 +505,9 @@ class ControllerNode(Node):
                                          f"({trajectory.spec['curve']})")
 
     def _set_trajectory(self, trajectory: Any, summary: str) -> None:
+        # A table while a planner publishes reference_spec: the spec (the whole reference) will
+        # follow; until it does, a state is held as for a missing reference (see _answer).
+        self._spec_expected = getattr(trajectory, "spec", None) is None and self.count_publishers(SPEC_TOPIC) > 0
         self._trajectory_end_s = trajectory.end_time_ns * 1e-9
         self._set_reference(ReferenceKind.TRAJECTORY, trajectory, summary)
 
@@ -538,7 +547,8 @@ class ControllerNode(Node):
             self._missing_since = None
             held, self._held = self._held, None
             if held is not None and held[0] != self._last_stamp:
-                self._publish(self._answer(*held, allow_hold=False))
+                head_only = self._spec_expected and getattr(reference, "spec", None) is None
+                self._publish(self._answer(*held, allow_hold=head_only))
 
     def _on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
         """The car was teleported (the simulator resets it on the same message): reset the strategy,
@@ -666,14 +676,19 @@ class ControllerNode(Node):
             kind = self.kind
             reference = self.references[kind]
             t = stamp * 1e-9
-            if reference is None:
+            # A planner's bounded head without its spec yet (a spec publisher is on the graph): wait
+            # for the spec as for a missing reference, so no state is answered from the head's end.
+            head_only = self._spec_expected and reference is not None and getattr(reference, "spec", None) is None
+            if reference is None or head_only:
                 now = time.monotonic()
                 if self._missing_since is None:
                     self._missing_since = now
                 if allow_hold and now - self._missing_since < self.values["reference_timeout"]:
                     self._held = (stamp, odom, js)
                     return None
-                return self._zero(stamp, "no_reference")
+                if reference is None:
+                    return self._zero(stamp, "no_reference")
+                self.counts["answered_from_head"] += 1   # the wait is over: the table it has
             if kind is ReferenceKind.TRAJECTORY and t > self._trajectory_end_s + self.values["reference_timeout"]:
                 return self._zero(stamp, "reference_stale")
             self.counts["strategy_calls"] += 1

@@ -434,6 +434,10 @@ def settable_keys() -> list[tuple[str, str, str]]:
     return rows
 
 
+#: ``--set`` of one start key replaces the other one a scenario file gives.
+ALTERNATIVE_STARTS = {"initial_state": "initial_chained", "initial_chained": "initial_state"}
+
+
 def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
     """A copy of ``data`` with each ``key.sub=value`` applied (value parsed as YAML); every key
     is checked against :data:`SCHEMA` (unknown keys refused with the nearest known one)."""
@@ -456,6 +460,9 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
             if not isinstance(node, dict):
                 raise ValueError(f"--set {_plain(key)}: {_plain('.'.join(parts[:i + 1]))} is not a mapping in the scenario")
         node[parts[-1]] = value
+        if parts[0] in ALTERNATIVE_STARTS and len(parts) == 1:
+            # The two ways to give the start are alternatives: setting one replaces the other.
+            data.pop(ALTERNATIVE_STARTS[parts[0]], None)
         keys.append((key.strip(), parts))
     for key, parts in keys:
         _check_key_path(key, parts, data)

@@ -81,8 +81,9 @@ def test_strategy_switch_mid_run_from_tracking_to_parking(processes, ros_client)
     from geometry_msgs.msg import PoseStamped
     from rclpy.qos import DurabilityPolicy
 
-    # lambda1 = 2 (not fig05's 5): at 500 Hz fig05's gains ask |v2| = 2612 rad/s here and spin the
-    # car ten turns; the input guard saturates that at 100 rad/s (car_common.bounds), another run.
+    # Starts 0.3 m off the line (--set initial_state replaces fig05's initial_chained). lambda1 = 2,
+    # not fig05's 5: a gentler law for this start (its first steps still meet the 100 rad/s
+    # steering-rate bound of car_common.bounds, saturated as headless would be).
     scenario = load_scenario("fig05_approxlin_sinusoid", [
         "duration=40.0", "control_period=0.002", "initial_state=[0.0, 0.3, 0.0, 0.0]",
         "reference.curve=line", "reference.params={speed: 0.5}", "strategy.gains={lambda1: 2.0}"])

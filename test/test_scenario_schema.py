@@ -283,3 +283,12 @@ def test_ros_options_are_checked_before_the_run(option, tmp_path, capsys):
     code, err = car(["run", "default", "--out", str(tmp_path / "o"), *option], capsys)
     assert option[0] in one_line_error(code, err)
     assert not (tmp_path / "o").exists()
+
+
+def test_set_of_one_start_replaces_the_other():
+    """fig05 gives initial_chained; ``--set initial_state=...`` replaces it (before the schema, the
+    file's initial_chained silently won over the --set)."""
+    s = load_scenario("fig05_approxlin_sinusoid", ["initial_state=[0.0, 0.3, 0.0, 0.0]"])
+    assert s.initial_state == (0.0, 0.3, 0.0, 0.0)
+    back = load_scenario("fig34_nonsmooth_tv_I", ["initial_chained=[-2.0, 0.0, 3.141592653589793, -1.0]"])
+    assert back.initial_state == load_scenario("fig05_approxlin_sinusoid").initial_state
