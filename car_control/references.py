@@ -257,6 +257,18 @@ def _wrap(angle: float) -> float:
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
+
+def _table_sample(vals: Sequence[float], dddx: float, dddy: float, declared_direction: int) -> ReferenceSample:
+    """The sample of a table row ``vals`` (x, y, theta, dx, dy, dtheta, ddx, ddy, ddtheta) with its
+    third derivatives: the direction is the sign of the velocity along the heading where the table
+    moves, else the declared one."""
+    x, y, theta, dx, dy, _dth, ddx, ddy, _ddth = vals
+    along = dx * math.cos(theta) + dy * math.sin(theta)
+    direction = declared_direction
+    if abs(along) > ZERO_SPEED:
+        direction = 1 if along > 0 else -1
+    return ReferenceSample(x, y, dx, dy, ddx, ddy, dddx, dddy, direction=direction, theta=theta)
+
 class SampledTrajectory:
     """A trajectory as a table of samples at times ``start_time_ns + times_ns[i]``.
 
@@ -349,12 +361,7 @@ class SampledTrajectory:
             vals[2] = c[2][i] + f * _wrap(c[2][i + 1] - c[2][i])
             dddx = self._dddx[i] + f * (self._dddx[i + 1] - self._dddx[i])
             dddy = self._dddy[i] + f * (self._dddy[i + 1] - self._dddy[i])
-        x, y, theta, dx, dy, _dth, ddx, ddy, _ddth = vals
-        along = dx * math.cos(theta) + dy * math.sin(theta)
-        direction = self.direction
-        if abs(along) > ZERO_SPEED:
-            direction = 1 if along > 0 else -1
-        return ReferenceSample(x, y, dx, dy, ddx, ddy, dddx, dddy, direction=direction, theta=theta)
+        return _table_sample(vals, dddx, dddy, self.direction)
 
     def columns(self) -> dict[str, np.ndarray]:
         """The table: times_ns and every column, by name."""
@@ -560,12 +567,7 @@ class CurveTrajectory:
             vals[2] = theta0 + f * _wrap(nxt[2] - theta0)
             dddx = dddx + f * (dddx1 - dddx)
             dddy = dddy + f * (dddy1 - dddy)
-        x, y, theta, dx, dy, _dth, ddx, ddy, _ddth = vals
-        along = dx * math.cos(theta) + dy * math.sin(theta)
-        direction = self.direction
-        if abs(along) > ZERO_SPEED:
-            direction = 1 if along > 0 else -1
-        return ReferenceSample(x, y, dx, dy, ddx, ddy, dddx, dddy, direction=direction, theta=theta)
+        return _table_sample(vals, dddx, dddy, self.direction)
 
     def window(self, first: int, stop: int) -> SampledTrajectory:
         """Nodes ``first .. stop-1`` as an eager :class:`SampledTrajectory` (same start time and

@@ -263,7 +263,9 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
     executor.add_node(node)
     try:
         check_started = time.monotonic()
-        intruder = other_simulator(node)
+        check_s = getattr(args, "domain_check", None)
+        check_s = DISCOVERY_S if check_s is None else float(check_s)
+        intruder = other_simulator(node, min(GRAPH_CHECK_S, check_s)) if check_s > 0 else None
         if intruder:
             raise _refusal(env, intruder)
         if not quiet:
@@ -287,8 +289,9 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
             procs.start_node("planner", planner_args(scenario))
             procs.start_node("controller", controller_args(scenario, mode))
             # Still listening (our three nodes publish neither odom nor /clock) before our simulator.
-            intruder = other_simulator(node, max(0.0, DISCOVERY_S - (time.monotonic() - check_started)),
-                                       names=("simulator",), topics=("odom", "/clock"))
+            intruder = None if check_s <= 0 else other_simulator(
+                node, max(0.0, check_s - (time.monotonic() - check_started)), names=("simulator",),
+                topics=("odom", "/clock"))
             if intruder:
                 procs.stop_all()
                 _remove_own_outputs(bag_dir, log_dir)

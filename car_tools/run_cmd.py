@@ -38,6 +38,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                      help="simulator stepping (default lockstep: deterministic, as fast as the loop allows)")
     ros.add_argument("--domain-id", type=int, default=None,
                      help="ROS_DOMAIN_ID for the run's processes (default: the environment's)")
+    ros.add_argument("--domain-check", type=float, default=None, metavar="SECONDS",
+                     help="listen this long (wall s) for another simulator on the domain before starting, "
+                          "and refuse the run if there is one (default 3: DDS discovery of a running node "
+                          "took up to 1.8 s here); 0 skips it, for a domain known to be private. A simulator "
+                          "joining during the run always ends it")
     ros.add_argument("--timeout", type=float, default=None,
                      help="give up after this many wall seconds (default max(120, 60 x duration))")
     ros.add_argument("--placement", choices=PLACEMENTS, default="auto",
@@ -94,6 +99,8 @@ def _check_ros_options(args: argparse.Namespace) -> None:
     """Refuse ROS options that would only fail once processes run (one line, exit code 2)."""
     if args.domain_id is not None and args.domain_id not in DOMAIN_IDS:
         raise ValueError(f"--domain-id must be in [0, 232], got {args.domain_id}")
+    if args.domain_check is not None and not 0 <= args.domain_check <= 60:
+        raise ValueError(f"--domain-check must be in [0, 60] s, got {args.domain_check}")
     if args.timeout is not None and not (args.timeout > 0 and args.timeout < float("inf")):
         raise ValueError(f"--timeout must be > 0 s, got {args.timeout}")
 

@@ -50,8 +50,9 @@ def test_ros_lockstep_run_equals_headless_run(name, placement, tmp_path, ros_dom
     overrides = [] if name in FULL else ["duration=4.0"]
     scenario = load_scenario(name, overrides)
     run_headless(scenario, tmp_path / "headless", figures=False)
+    # domain_check=0: the test's domain is private (the check has tests of its own in test_run_cmd).
     args = argparse.Namespace(mode="lockstep", domain_id=ros_domain_id, no_figures=True, quiet=True, timeout=600,
-                              placement=placement)
+                              placement=placement, domain_check=0.0)
     metrics = run_ros(scenario, tmp_path / "ros", args)
     assert metrics["run"]["states_without_joint_states"] == metrics["run"]["states_without_command"] == 0
     assert metrics["run"]["placement_problems"] == []

@@ -32,7 +32,7 @@ def test_interrupting_a_run_stops_every_process(sig, tmp_path, ros_env):
     marker = f"CAR_TEST_MARKER={uuid.uuid4().hex}"
     env = dict(ros_env, CAR_TEST_MARKER=marker.split("=", 1)[1])
     proc = subprocess.Popen([sys.executable, "-m", "car_tools.cli", "run", "fig34_nonsmooth_tv_I", "--out",
-                             str(tmp_path / "run"), "--quiet"], env=env, stdout=subprocess.PIPE,
+                             str(tmp_path / "run"), "--quiet", "--domain-check", "0"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
@@ -93,7 +93,8 @@ def _run_and_kill(node_module: str, tmp_path, ros_env, fault=None) -> tuple[int,
     env = dict(ros_env, CAR_TEST_MARKER=marker)
     out_dir = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "car_tools.cli", "run", "fig34_nonsmooth_tv_I", "--out",
-                             str(out_dir), "--quiet", "--no-figures"], env=env, stdout=subprocess.PIPE,
+                             str(out_dir), "--quiet", "--no-figures", "--domain-check", "0"], env=env,
+                            stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     try:
         # Until the loop has been stepping for a while: some chunks of states are in the bag.

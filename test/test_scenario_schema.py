@@ -278,7 +278,8 @@ def test_fuzz_mutated_scenario_file(edits):
         _assert_one_line_value_error(lambda: load_scenario(path))
 
 
-@pytest.mark.parametrize("option", [["--domain-id", "500"], ["--domain-id", "-1"], ["--timeout", "-3"]])
+@pytest.mark.parametrize("option", [["--domain-id", "500"], ["--domain-id", "-1"], ["--timeout", "-3"],
+                                    ["--domain-check", "-1"]])
 def test_ros_options_are_checked_before_the_run(option, tmp_path, capsys):
     code, err = car(["run", "default", "--out", str(tmp_path / "o"), *option], capsys)
     assert option[0] in one_line_error(code, err)
