@@ -127,11 +127,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warmup", type=float, default=30.0, help="wall s after the first step left out of the growth")
     ap.add_argument("--out", default=None, help="run folder (default: a temporary one)")
     ap.add_argument("--json", default=None, help="also write the numbers here")
+    ap.add_argument("--domain-check", type=float, default=None,
+                    help="passed to car run (default: its own, 3 s of listening for another simulator)")
     args = ap.parse_args(argv)
 
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="soak_")) / "run"
     cmd = [sys.executable, "-m", "car_tools.cli", "run", args.scenario, "--set", f"duration={args.duration:g}",
            "--out", str(out), "--no-figures"]
+    if args.domain_check is not None:
+        cmd += ["--domain-check", f"{args.domain_check:g}"]
     print(f"[soak] {' '.join(cmd)}", flush=True)
     series: dict[str, list[tuple[float, int]]] = {}
     peaks: dict[str, int] = {}

@@ -13,6 +13,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
 
 #: Reason keys returned by the checks.
 NON_FINITE = "non_finite"
@@ -113,3 +116,26 @@ def saturate_command(bounds: Bounds, drive_velocity: float, steering_rate: float
         steering_rate = math.copysign(bounds.max_steering_rate, steering_rate)
         what.append(STEERING_RATE_BOUND)
     return drive_velocity, steering_rate, " ".join(what)
+
+
+def reference_points_problem(bounds: Bounds, reference: Any) -> str:
+    """'' when every point of a parsed reference lies in the workspace, else the refusal text.
+
+    Duck-typed on what :mod:`car_control` builds: a goal (``x``, ``y``), a sampled trajectory or
+    path (columns ``x``, ``y``), a path sequence (``segments``), and a lazy table (``extent_problem``,
+    probed without evaluating it whole)."""
+    if hasattr(reference, "extent_problem"):   # a lazy table (from a reference_spec): probe it
+        return reference.extent_problem(bounds.workspace)
+    parts = getattr(reference, "segments", None) or [reference]
+    largest = 0.0
+    for part in parts:
+        for column in ("x", "y"):
+            values = getattr(part, column, None)
+            if values is None:
+                continue
+            column_values = np.abs(np.asarray(values, dtype=float)).ravel()
+            if column_values.size:
+                largest = max(largest, float(column_values.max()))
+    if not largest <= bounds.workspace:
+        return f"a point at |x| or |y| = {largest:g} m is outside the workspace (<= {bounds.workspace:g} m)"
+    return ""

@@ -116,7 +116,6 @@ import time
 from collections import Counter
 from typing import Any, Mapping
 
-import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
@@ -129,7 +128,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from car_common.bounds import WORKSPACE_BOUND, Bounds, pose_problem, state_problem
+from car_common.bounds import WORKSPACE_BOUND, Bounds, pose_problem, reference_points_problem, state_problem
 from car_control import strategies as registry
 from car_control.reference_messages import (SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path, msg_to_trajectory,
                                             spec_to_trajectory)
@@ -215,26 +214,6 @@ def ros_value(value: Any) -> Any:
         return list(value)
     except TypeError:
         return value
-
-
-def reference_points_problem(bounds: Bounds, reference: Any) -> str:
-    """'' when every point of a parsed reference lies in the workspace, else the refusal text.
-
-    Handles what :mod:`car_control.reference_messages` builds: a goal (``x``, ``y``), a sampled
-    trajectory or path (columns ``x``, ``y``) and a path sequence (``segments``)."""
-    parts = getattr(reference, "segments", None) or [reference]
-    largest = 0.0
-    for part in parts:
-        for column in ("x", "y"):
-            values = getattr(part, column, None)
-            if values is None:
-                continue
-            column_values = np.abs(np.asarray(values, dtype=float)).ravel()
-            if column_values.size:
-                largest = max(largest, float(column_values.max()))
-    if not largest <= bounds.workspace:
-        return f"a point at |x| or |y| = {largest:g} m is outside the workspace (<= {bounds.workspace:g} m)"
-    return ""
 
 
 def check_strategy_name(name: Any, available: Mapping[str, Any], unavailable: Mapping[str, str]) -> None:
@@ -498,9 +477,17 @@ class ControllerNode(Node):
             self.last_drop_reason = f"{SPEC_TOPIC}: {reason}"
             self.get_logger().warning(f"dropped {SPEC_TOPIC}: {reason}")
             return
+        if self._outside_workspace(ReferenceKind.TRAJECTORY, trajectory):
+            return
         # Evaluate the chunk the next state needs now, not on the state's hot path.
         latest = self._latest_stamp()
-        trajectory.sample(trajectory.start_time if latest is None else latest * 1e-9)
+        try:
+            trajectory.sample(trajectory.start_time if latest is None else latest * 1e-9)
+        except Exception as exc:  # noqa: BLE001 - a bad spec must not kill the node
+            self.dropped["reference_spec"] += 1
+            self.last_drop_reason = f"{SPEC_TOPIC}: cannot be sampled: {type(exc).__name__}: {exc}"
+            self.get_logger().warning(f"dropped {self.last_drop_reason}")
+            return
         self._set_trajectory(trajectory, f"{len(trajectory)} samples from {SPEC_TOPIC} "
                                          f"({trajectory.spec['curve']})")
 

@@ -338,13 +338,22 @@ def spec_to_trajectory(text: str) -> tuple[Any | None, str]:
 
 def is_head_of(trajectory: Any, reference: Any) -> bool:
     """True when ``trajectory`` (a received table) is the head the planner published beside the
-    spec of ``reference`` (same start, node count and last node time)."""
+    spec of ``reference``: same start, node count and last node time, and the same positions at its
+    first and last nodes (carried exactly), so a re-parameterised curve with the same timing is not
+    taken for the old one's head."""
     spec = getattr(reference, "spec", None)
-    if not spec:
+    if not spec or not (int(trajectory.start_time_ns) == spec.get("start_time_ns")
+                        and len(trajectory) == spec.get("head_samples")
+                        and int(trajectory.end_time_ns) == spec.get("head_end_ns")):
         return False
-    return (int(trajectory.start_time_ns) == spec.get("start_time_ns")
-            and len(trajectory) == spec.get("head_samples")
-            and int(trajectory.end_time_ns) == spec.get("head_end_ns"))
+    try:
+        for i in (0, len(trajectory) - 1):
+            _, row, _, _ = reference._node(i)
+            if (float(trajectory.x[i]), float(trajectory.y[i])) != (row[0], row[1]):
+                return False
+    except Exception:  # noqa: BLE001 - whatever it is, it is not this spec's head
+        return False
+    return True
 
 
 # --------------------------------------------------------------------------- path

@@ -462,6 +462,23 @@ class CurveTrajectory:
         theta, dtheta, ddtheta = heading_rates(s)
         return (s.x, s.y, theta, s.dx, s.dy, dtheta, s.ddx, s.ddy, ddtheta)
 
+    def extent_problem(self, workspace: float, probes: int = 1000) -> str:
+        """'' when the table's nodes, probed at ``probes`` evenly spaced nodes (and the last), are
+        finite and within ``|x|, |y| <= workspace`` (m); else why not. About 10 ms: the check a
+        receiver makes without evaluating the whole table."""
+        step = max(1, (self._n - 1) // max(1, probes))
+        for i in [*range(0, self._n, step), self._n - 1]:
+            try:
+                row = self._row(self.node_time_ns(i))
+            except (ValueError, OverflowError, ZeroDivisionError) as exc:
+                return f"the curve cannot be evaluated at node {i}: {exc}"
+            if not all(math.isfinite(v) for v in row):
+                return f"a non-finite value at node {i}"
+            if abs(row[0]) > workspace or abs(row[1]) > workspace:
+                return (f"a point at |x| or |y| = {max(abs(row[0]), abs(row[1])):g} m is outside the workspace "
+                        f"(<= {workspace:g} m)")
+        return ""
+
     def _rows(self, first: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
         """(times_ns, 9 x m columns) of nodes ``first .. stop-1``."""
         times = [self.node_time_ns(i) for i in range(first, stop)]

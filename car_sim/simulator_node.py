@@ -394,7 +394,7 @@ def run_realtime(node: SimulatorNode, executor, inputs: SubscriptionPoller) -> N
     Before each step every command already queued (drive_cmd, cmd_vel, initialpose) is taken, so
     a tick uses all that arrived before it. Between ticks the loop blocks on those inputs (a
     wait set, handling each as it comes) until a margin before the deadline and spins on the
-    clock only for that margin: the measured 98th percentile of how late a wait wakes
+    clock only for that margin: the measured 90th percentile of how late a wait wakes
     (:class:`car_sim.stepper.WakeMargin`; ~0.1-0.3 ms here with Fast DDS). Timers and services (the executor) run every
     ``SERVICE_PERIOD`` where the slack before the next tick holds their measured cost, and at
     the latest ``SERVICE_MAX_DELAY`` after they were due. A tick period shorter than a step

@@ -555,10 +555,32 @@ def parse_scenario(data: Any, default_name: str = "scenario") -> Scenario:
                               goal=ref.get("goal", (0.0, 0.0, 0.0)))
     strat = clean["strategy"]
     strategy = StrategySpec(name=strat["name"], gains=dict(strat["gains"]))
+    _check_within_bounds(initial, "initial_chained" in clean, reference, vehicle.wheelbase, clean)
     return Scenario(name=str(name), description=clean["description"], vehicle=vehicle,
                     initial_state=tuple(initial), duration=clean["duration"],
                     control_period=clean["control_period"], reference=reference, strategy=strategy,
                     raw=dict(data))
+
+
+def _check_within_bounds(initial: Sequence[float], chained: bool, reference: ReferenceSpec, wheelbase: float,
+                         clean: Mapping[str, Any]) -> None:
+    """The start and the reference within the input guard's default bounds (car_common.bounds), which
+    every node applies: a run that would start or lead outside them is refused before it starts."""
+    from car_common.bounds import DEFAULT_BOUNDS, reference_points_problem
+    from car_control.reference_builder import build_reference_from_spec
+    from car_sim.vehicle import initial_state_problem
+
+    problem = initial_state_problem(DEFAULT_BOUNDS, initial)
+    if problem:
+        source = "initial_chained gives a start outside the bounds: " if chained else ""
+        raise ValueError(f"scenario: {source}{_one_line(problem)}")
+    try:
+        built = build_reference_from_spec(reference, wheelbase, clean["control_period"], clean["duration"])
+        problem = reference_points_problem(DEFAULT_BOUNDS, built)
+    except (ValueError, TypeError, ArithmeticError) as exc:
+        problem = _one_line(exc)
+    if problem:
+        raise ValueError(f"scenario: reference: {problem}")
 
 
 def read_scenario_file(path: str | os.PathLike) -> Any:

@@ -469,6 +469,27 @@ def test_input_guard_states_references_initialpose_and_saturation(client, proces
         ros, expected = step(6, (-0.18, -0.2, 0.0, 0.01))
         assert ros == expected
 
+        # A reference_spec leaving the workspace, and one whose curve cannot be evaluated (review of
+        # issue 9: it raised in the callback and the controller exited): dropped, the node lives on.
+        from std_msgs.msg import String
+
+        from car_control.reference_messages import SPEC_TOPIC, trajectory_spec
+        spec_pub = client.create_publisher(String, SPEC_TOPIC, LATCHED)
+        import json
+
+        lazy = build_reference("trajectory", "line", {"speed": 100.0}, 0.0, "forward", wheelbase=0.1,
+                               sample_period=0.001, duration=100.0)
+        far_spec = trajectory_spec("line", {"speed": 100.0}, 0.0, "forward", 100.0, 0.001, 0.1, lazy,
+                                   lazy.window(0, 10))
+        broken = dict(json.loads(far_spec), curve="circle", params={"radius": 1e308, "angular_velocity": 1e308})
+        for text, count in ((far_spec, 1), (json.dumps(broken), 2)):
+            spec_pub.publish(String(data=text))
+            rig.wait_diag(lambda d: int(d.get("dropped_trajectory_workspace_bound", "0"))
+                          + int(d.get("dropped_reference_spec", "0")) >= count + 1)
+        ros, expected = step(8, (-0.17, -0.2, 0.0, 0.01))
+        assert ros == expected               # still the table received before
+        client.destroy_publisher(spec_pub)
+
         pose = PoseWithCovarianceStamped()
         pose.pose.pose.position.x, pose.pose.pose.orientation.w = 1e300, 1.0
         pose_pub.publish(pose)               # refused, as the simulator refuses it
@@ -476,7 +497,7 @@ def test_input_guard_states_references_initialpose_and_saturation(client, proces
         pose.pose.pose.position.x = 0.4
         pose_pub.publish(pose)               # the car was teleported: the law starts afresh
         rig.wait_diag(lambda d: d.get("initialpose_resets") == "1")
-        ros, fresh = step(7, (0.4, 0.0, 0.0, 0.0), make_strategy("dynamic_feedback_linearization", 0.1, DFL_GAINS))
+        ros, fresh = step(9, (0.4, 0.0, 0.0, 0.0), make_strategy("dynamic_feedback_linearization", 0.1, DFL_GAINS))
         assert ros == fresh
         assert all(abs(v1) <= 0.3 and abs(v2) <= 100.0 for v1, v2 in map(command_values, rig.commands))
         processes.check_alive()

@@ -209,6 +209,25 @@ def test_spec_rebuilds_the_headless_trajectory_bit_for_bit():
     assert rm.is_head_of(received, back) and not rm.is_head_of(received, ref)   # ref has no spec
     other, _ = rm.msg_to_trajectory(serialize_message(rm.trajectory_to_msg(ref.window(0, 100))))
     assert not rm.is_head_of(other, back)
+    # Same timing, another curve (re-parameterised planner): not the head of the spec in use.
+    bigger = build_reference("trajectory", "sinusoid", {"amplitude": 0.7, "angular_frequency": 2.0}, 0.25,
+                             "backward", wheelbase=1.0, sample_period=0.001, duration=600.0)
+    moved, _ = rm.msg_to_trajectory(serialize_message(rm.trajectory_to_msg(bigger.window(0, rm.HEAD_SAMPLES))))
+    assert not rm.is_head_of(moved, back)
+
+
+def test_a_lazy_table_is_probed_for_the_workspace_and_finiteness():
+    """A spec'd trajectory has no columns to scan: it is probed (review of issue 9: a line at
+    100 m/s for 100 s passed the controller's workspace check)."""
+    from car_common.bounds import DEFAULT_BOUNDS, reference_points_problem
+
+    far = build_reference("trajectory", "line", {"speed": 100.0}, 0.0, "forward", wheelbase=1.0,
+                          sample_period=0.001, duration=100.0)
+    assert "outside the workspace" in reference_points_problem(DEFAULT_BOUNDS, far)
+    near = build_reference("trajectory", "line", {"speed": 1.0}, 0.0, "forward", wheelbase=1.0,
+                           sample_period=0.001, duration=100.0)
+    assert reference_points_problem(DEFAULT_BOUNDS, near) == ""
+    assert near.nodes_held == 0   # probing evaluates no chunk
 
 
 @pytest.mark.parametrize("text,expected", [
