@@ -230,7 +230,7 @@ class RecorderNode(Node):
 
 
 def spin_batched(node: "RecorderNode", stop: Callable[[], bool], batch_period: float = 0.005,
-                 drain_quiet: float = 0.3) -> None:
+                 drain_quiet: float = 0.3, drain_max: float = 2.0) -> None:
     """Spin the recorder so that each wake-up takes many messages, until ``stop()``; then drain.
 
     Waking once per message costs the executor's wait-set round trip for every message (~0.3 ms
@@ -238,13 +238,16 @@ def spin_batched(node: "RecorderNode", stop: Callable[[], bool], batch_period: f
     recorder waits on its subscriptions only (SubscriptionPoller), takes everything queued, then
     sleeps ``batch_period``; the queues (depth ``qos_depth``) hold what arrives meanwhile.
     When asked to stop it keeps taking until nothing has arrived for ``drain_quiet`` seconds, so
-    what was queued (or still in flight) when the signal came is in the bag too.
+    what was queued (or still in flight) when the signal came is in the bag too; and at most
+    ``drain_max`` seconds, so publishers that go on publishing (a live system, another run on the
+    domain) cannot keep it from closing the bag.
     """
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     poller: SubscriptionPoller | None = None
     known = -1
     quiet_since: float | None = None
+    stop_since: float | None = None
     while rclpy.ok():
         subs = list(node.subscriptions_by_topic.values())
         # With use_sim_time the node clock follows /clock through the time source's own
@@ -264,6 +267,9 @@ def spin_batched(node: "RecorderNode", stop: Callable[[], bool], batch_period: f
         handled = poller.poll(0.02 if stopping else 0.05, service=not stopping)
         if stopping:
             now = time.monotonic()
+            stop_since = now if stop_since is None else stop_since
+            if now - stop_since >= drain_max:
+                return
             if handled:
                 quiet_since = None
             elif quiet_since is None:

@@ -307,3 +307,19 @@ def test_sigterm_closes_the_bag(processes, tmp_path):
     assert proc.wait(10) == 0
     assert (bag / "metadata.yaml").is_file()
     assert recover.is_complete(bag / "term_0.mcap")
+
+
+def test_sigint_closes_the_bag_while_publishers_go_on(processes, tmp_path):
+    """The recorder drained until 0.3 s without a message: beside a live 1 kHz simulator (or a
+    second run on the domain) it never closed its bag and had to be killed."""
+    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "control_period:=0.001"])
+    bag = tmp_path / "live"
+    proc = start_recorder(processes, bag, "topics:=[\"odom\", \"joint_states\", \"/clock\"]")
+    assert wait_until(lambda: (bag / "live_0.mcap").is_file() and (bag / "live_0.mcap").stat().st_size > 20_000, 30)
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        code = proc.wait(30)   # only stops a hung test: the drain is bounded (2 s) by the recorder
+    except subprocess.TimeoutExpired:
+        pytest.fail("the recorder did not close its bag while the simulator kept publishing")
+    assert code == 0 and recover.is_complete(bag / "live_0.mcap")
+    assert bag_info(bag).message_count > 0
