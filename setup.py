@@ -8,7 +8,7 @@ PACKAGE = "car_like_robot"
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=find_packages(include=["car_common", "car_common.*", "car_sim", "car_sim.*", "car_control",
+    packages=find_packages(include=["car_common", "car_common.*", "car_bag", "car_bag.*", "car_sim", "car_sim.*", "car_control",
                                     "car_control.*", "car_tools", "car_tools.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -27,10 +27,10 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "simulator = car_sim.simulator_node:main",
-            "planner = car_control.planner_node:main",
-            "controller = car_control.controller_node:main",
-            "recorder = car_sim.recorder_node:main",
+            "simulator = car_sim.nodes.simulator_node:main",
+            "planner = car_control.nodes.planner_node:main",
+            "controller = car_control.nodes.controller_node:main",
+            "recorder = car_bag.recorder_node:main",
             "car = car_tools.cli:main",
         ],
     },

@@ -36,7 +36,7 @@ def record_level(tmp: Path, env: dict, rate: float, ticks: int) -> dict:
         if pub.wait(120) != 0:
             raise RuntimeError("publisher failed")
         group.stop("recorder")
-    from car_sim.bag.info import bag_info
+    from car_bag.info import bag_info
     published = json.loads(summary_path.read_text())
     info = bag_info(bag)
     counts = {t: info.topics[t].message_count if t in info.topics else 0
@@ -51,8 +51,8 @@ def writer_rates(bag: Path, repeats: int = 3) -> tuple[float, float, int]:
     """Best of ``repeats`` (alternating) msg/s of the raw mcap Writer and of BagWriter, writing
     the bag's stream messages to a real file."""
     from mcap.writer import Writer
-    from car_sim.bag import reader, schemas
-    from car_sim.bag.writer import BagWriter
+    from car_bag import reader, schemas
+    from car_bag.writer import BagWriter
 
     messages = list(reader.iter_messages(bag, ["/clock", "/odom", "/joint_states", "/drive_cmd"]))
     types = {m.topic: m.type for m in messages}

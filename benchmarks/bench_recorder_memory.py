@@ -65,7 +65,7 @@ def main() -> int:
     parser.add_argument("--every", type=float, default=10.0, help="s between RSS samples")
     parser.add_argument("--warmup", type=float, default=60.0, help="s before the reference sample")
     args = parser.parse_args()
-    from car_sim.bag.info import bag_info
+    from car_bag.info import bag_info
 
     with tempfile.TemporaryDirectory(prefix="bench_recorder_memory_") as tmp_name:
         tmp = Path(tmp_name)

@@ -64,8 +64,8 @@ from nav_msgs.msg import Path
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from car_control.reference_types import Goal
-from car_sim.frames import quaternion_to_yaw, yaw_to_quaternion
-from car_sim.ros_messages import ns_to_time, time_to_ns
+from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
+from car_common.ros.messages import ns_to_time, time_to_ns
 
 BASE_JOINT = "base_link"
 FRAME_ID = "odom"
@@ -157,7 +157,7 @@ def _arrays_from_columns(times: np.ndarray, data: np.ndarray, accel: np.ndarray,
     if zero_q.any():
         return None, f"zero quaternion at point {int(np.argmax(zero_q))}"
     qx, qy, qz, qw = data[:, 2], data[:, 3], data[:, 4], data[:, 5]
-    # quaternion_to_yaw, vectorised (same formula as car_sim.frames): theta in (-pi, pi].
+    # quaternion_to_yaw, vectorised (same formula as car_common.frames): theta in (-pi, pi].
     theta = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     arrays: dict[str, Any] = {
         "times_ns": np.ascontiguousarray(times, dtype=np.int64),

@@ -3,9 +3,8 @@ from __future__ import annotations
 
 import math
 
+from car_common.types import State
 from car_sim.models import StateDerivative, rear_drive
-
-State = tuple[float, float, float, float]
 
 
 def rk4_step(f: StateDerivative, q: State, v1: float, v2: float, wheelbase: float, h: float) -> State:

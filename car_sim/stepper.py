@@ -20,7 +20,8 @@ from collections import Counter
 from dataclasses import dataclass
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds, command_problem
-from car_sim.vehicle import STOP, DriveCommand, Measurement, Vehicle
+from car_common.types import DriveCommand, Measurement, STOP
+from car_sim.vehicle import Vehicle
 
 LOCKSTEP = "lockstep"
 REALTIME = "realtime"

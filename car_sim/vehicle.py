@@ -11,7 +11,8 @@ from collections import Counter, deque
 from dataclasses import dataclass, field, replace
 
 from car_common.bounds import DEFAULT_BOUNDS, STEERING_ANGLE_BOUND, WORKSPACE_BOUND, Bounds, state_problem
-from car_sim.integrate import State, integrate, rk4_step
+from car_common.types import STOP, DriveCommand, Measurement, State
+from car_sim.integrate import integrate, rk4_step
 from car_sim.models import get_model
 
 INF = math.inf
@@ -87,25 +88,6 @@ def realistic(config: VehicleConfig) -> VehicleConfig:
     return replace(config, actuators=REALISTIC_ACTUATORS, noise=REALISTIC_NOISE)
 
 
-@dataclass(frozen=True)
-class DriveCommand:
-    """A drive command in the chapter's inputs: ``drive_velocity`` v1 (m/s) and either
-    ``steering_rate`` v2 (rad/s) or a ``steering_angle`` set-point (rad)."""
-
-    drive_velocity: float
-    steering_rate: float = 0.0
-    steering_angle: float | None = None
-
-    def is_finite(self) -> bool:
-        values = [self.drive_velocity, self.steering_rate]
-        if self.steering_angle is not None:
-            values.append(self.steering_angle)
-        return all(math.isfinite(v) for v in values)
-
-
-STOP = DriveCommand(0.0, 0.0)
-
-
 def steering_for_yaw_rate(drive_velocity: float, yaw_rate: float, wheelbase: float) -> float | None:
     """The steering angle that gives ``yaw_rate`` (rad/s) at ``drive_velocity`` (m/s) under eq. (4),
     theta' = tan(phi)/l v1: phi = atan(l theta' / v1). None when the car (almost) stands still,
@@ -113,20 +95,6 @@ def steering_for_yaw_rate(drive_velocity: float, yaw_rate: float, wheelbase: flo
     if abs(drive_velocity) <= 1e-6:
         return None
     return math.atan(wheelbase * yaw_rate / drive_velocity)
-
-
-@dataclass(frozen=True)
-class Measurement:
-    """What the sensors report: noisy pose and steering, exact rates and wheel angle."""
-
-    x: float
-    y: float
-    theta: float
-    phi: float
-    drive_velocity: float   # v1 applied, m/s
-    steering_rate: float    # phi' applied, rad/s
-    yaw_rate: float         # theta', rad/s
-    rear_wheel_angle: float  # rad
 
 
 def initial_state_problem(bounds: Bounds, state) -> str:

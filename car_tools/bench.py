@@ -118,7 +118,7 @@ def realtime_loop(seconds: float, processes, period: float = 0.001) -> dict:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from car_sim.fast_wait import SubscriptionPoller
+    from car_common.ros.fast_wait import SubscriptionPoller
     from car_tools.ros_run import controller_args, planner_args
     from car_tools.scenario import load_scenario
 

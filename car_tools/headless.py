@@ -2,7 +2,7 @@
 
 This loop is the contract the ROS run (simulator + controller nodes in lockstep) mirrors exactly:
 at step k, sim time ``t_k = k * period_ns * 1e-9`` s, the controller sees the measured state as the
-odometry message carries it (heading through a quaternion, :func:`car_sim.frames.through_quaternion`),
+odometry message carries it (heading through a quaternion, :func:`car_common.frames.through_quaternion`),
 computes ``(v1, v2)`` with :meth:`Strategy.safe_command`, and the vehicle integrates that command,
 held, over the following control period (zero-order hold). Row k of the trajectory is
 ``(t_k, x, y, theta, phi, v1, v2)``: the measured state and the command it produced.
@@ -19,8 +19,9 @@ import numpy as np
 
 from car_control.reference_builder import build_reference_from_spec
 from car_control.strategies import make_strategy
-from car_sim.frames import through_quaternion
-from car_sim.vehicle import DriveCommand, Vehicle
+from car_common.frames import through_quaternion
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle
 
 
 @dataclass

@@ -95,8 +95,8 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from car_sim.fast_wait import SubscriptionPoller
-    from car_sim.ros_messages import make_drive_cmd
+    from car_common.ros.fast_wait import SubscriptionPoller
+    from car_common.ros.messages import make_drive_cmd
 
     duration = steps * control_period
     processes.start_node("simulator", ["-p", f"control_period:={control_period}", "-p", f"duration:={duration}",

@@ -18,10 +18,10 @@ from car_tools.placement import Placement, placed_command, problems_in_log
 
 #: executable name -> module run with ``python -m``
 NODE_MODULES = {
-    "simulator": "car_sim.simulator_node",
-    "planner": "car_control.planner_node",
-    "controller": "car_control.controller_node",
-    "recorder": "car_sim.recorder_node",
+    "simulator": "car_sim.nodes.simulator_node",
+    "planner": "car_control.nodes.planner_node",
+    "controller": "car_control.nodes.controller_node",
+    "recorder": "car_bag.recorder_node",
 }
 
 

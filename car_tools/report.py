@@ -1,7 +1,7 @@
 """``car report PATH [--out DIR]``: metrics and figures of a run, from its output folder or a bag.
 
 PATH is a run folder (``trajectory.csv`` and ``scenario.yaml``), a bag folder or a ``.mcap`` file.
-For a bag the trajectory comes from :func:`car_sim.bag.export.trajectory_from_bag`, and the
+For a bag the trajectory comes from :func:`car_bag.export.trajectory_from_bag`, and the
 reference from a ``scenario.yaml`` beside the bag folder (a run folder holds both).
 
 :func:`write_run_outputs` is the one writer of a run's outputs, shared by the headless runner and
@@ -193,7 +193,7 @@ def load_run(path: Path) -> tuple[dict[str, np.ndarray], Any, Path]:
         scenario = load_run_scenario(scenario_file) if scenario_file.is_file() else None
         return read_trajectory_csv(path / TRAJECTORY_CSV), scenario, path
     if path.suffix == ".mcap" or (path.is_dir() and (any(path.glob("*.mcap")) or (path / "metadata.yaml").is_file())):
-        from car_sim.bag.export import trajectory_from_bag
+        from car_bag.export import trajectory_from_bag
 
         try:
             arrays = {k: np.asarray(v, dtype=float) for k, v in trajectory_from_bag(path).items()}

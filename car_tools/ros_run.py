@@ -66,7 +66,7 @@ def simulator_args(s: Scenario, subscribers: int, mode: str) -> list[str]:
 
 def planner_args(s: Scenario) -> list[str]:
     """The planner's parameters for ``s``: the same reference the headless runner builds."""
-    from car_control.planner_node import planner_arguments
+    from car_control.nodes.planner_node import planner_arguments
 
     r = s.reference
     return planner_arguments(reference_kind=r.kind, curve=r.curve, curve_params=dict(r.params),
@@ -77,7 +77,7 @@ def planner_args(s: Scenario) -> list[str]:
 def controller_args(s: Scenario, mode: str, reference_timeout: float = 20.0) -> list[str]:
     """The controller's parameters for ``s``. ``reference_timeout`` (wall s) is how long the first
     state may wait for the latched reference: generous, so a loaded machine cannot change the run."""
-    from car_control.controller_node import controller_arguments
+    from car_control.nodes.controller_node import controller_arguments
 
     return controller_arguments(s.strategy.name, dict(s.strategy.gains), wheelbase=s.vehicle.wheelbase, mode=mode,
                                 control_period=s.control_period, reference_timeout=reference_timeout)
@@ -196,9 +196,9 @@ def describe_exit(code: int) -> dict[str, Any]:
 
 
 def recover_if_needed(bag_dir: Path) -> str | None:
-    """Recover the bag of a recorder that did not close it (car_sim.bag.recover); returns a note
+    """Recover the bag of a recorder that did not close it (car_bag.recover); returns a note
     of what was done, or None when the bag was complete."""
-    from car_sim.bag.recover import is_complete, recover_bag
+    from car_bag.recover import is_complete, recover_bag
 
     files = sorted(bag_dir.glob("*.mcap")) if bag_dir.is_dir() else []
     if not files:
@@ -369,7 +369,7 @@ def _write_outputs(out_dir: Path, bag_dir: Path, scenario: Scenario, extra: dict
                    figures: bool) -> dict[str, Any]:
     """The run's outputs from its bag (recovered first if the recorder did not close it); an
     incomplete run writes what the bag holds, and at least metrics.json saying why."""
-    from car_sim.bag.export import trajectory_from_bag
+    from car_bag.export import trajectory_from_bag
     from car_tools.metrics import json_safe
     from car_tools.report import METRICS_JSON, SCENARIO_YAML, write_run_outputs, write_scenario_yaml
 

@@ -1,5 +1,6 @@
 """A minimal closed loop for strategy tests: the pure Vehicle driven by a strategy, no runner."""
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle, VehicleConfig
 
 
 def closed_loop(strategy, l, initial, reference, duration, dt=0.001):

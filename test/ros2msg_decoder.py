@@ -1,6 +1,6 @@
 """An independent ``ros2msg`` schema parser and CDR decoder, used only by the tests.
 
-It knows nothing of rclpy or of car_sim.bag: it parses the concatenated schema text stored in an
+It knows nothing of rclpy or of car_bag: it parses the concatenated schema text stored in an
 MCAP file (root definition, then ``====`` / ``MSG: pkg/Type`` sections) and decodes little-endian
 plain CDR (the ROS 2 default, XCDR1) into nested dicts and lists.
 """

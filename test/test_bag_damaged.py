@@ -16,10 +16,10 @@ from mcap.reader import make_reader  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
-from car_sim.bag import reader, recover  # noqa: E402
-from car_sim.bag.export import export_csv  # noqa: E402
-from car_sim.bag.info import bag_info  # noqa: E402
-from car_sim.bag.writer import BagWriter  # noqa: E402
+from car_bag import reader, recover  # noqa: E402
+from car_bag.export import export_csv  # noqa: E402
+from car_bag.info import bag_info  # noqa: E402
+from car_bag.writer import BagWriter  # noqa: E402
 from car_tools import cli  # noqa: E402
 
 N = 200

@@ -13,10 +13,10 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from car_sim.bag.cli import add_arguments, run  # noqa: E402
-from car_sim.bag.export import find_topic, trajectory_from_bag  # noqa: E402
-from car_sim.bag.writer import BagWriter  # noqa: E402
-from car_sim.frames import yaw_to_quaternion  # noqa: E402
+from car_bag.cli import add_arguments, run  # noqa: E402
+from car_bag.export import find_topic, trajectory_from_bag  # noqa: E402
+from car_bag.writer import BagWriter  # noqa: E402
+from car_common.frames import yaw_to_quaternion  # noqa: E402
 
 DT_NS = 10_000_000
 

@@ -10,15 +10,15 @@ import pytest
 pytest.importorskip("rclpy")
 from rclpy.serialization import deserialize_message  # noqa: E402
 
-from car_sim.bag import qos as qos_yaml  # noqa: E402
-from car_sim.bag import reader, schemas  # noqa: E402
+from car_bag import qos as qos_yaml  # noqa: E402
+from car_bag import reader, schemas  # noqa: E402
 from car_tools.processes import wait_until  # noqa: E402
 
 from test_recorder_node import by_topic, start_recorder  # noqa: E402
 
 
-@pytest.mark.skipif(importlib.util.find_spec("car_control.controller_node") is None,
-                    reason="car_control/controller_node.py does not exist yet (golden-bag controller "
+@pytest.mark.skipif(importlib.util.find_spec("car_control.nodes.controller_node") is None,
+                    reason="car_control/nodes/controller_node.py does not exist yet (golden-bag controller "
                            "regression needs the controller node)")
 def test_golden_bag_controller_regression(processes, tmp_path):
     """Record a lockstep run (simulator + controller [+ planner]), then replay the recorded odom
@@ -30,7 +30,7 @@ def test_golden_bag_controller_regression(processes, tmp_path):
 
     bag = tmp_path / "golden"
     start_recorder(processes, bag, "use_sim_time:=true", name="recorder")
-    if importlib.util.find_spec("car_control.planner_node") is not None:
+    if importlib.util.find_spec("car_control.nodes.planner_node") is not None:
         processes.start_node("planner", ["-p", "use_sim_time:=true"])
     processes.start_node("controller", ["-p", "use_sim_time:=true"])
     sim = processes.start_node("simulator", ["-p", "mode:=lockstep", "-p", "duration:=1.0",

@@ -12,9 +12,9 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
-from car_sim.bag.cli import add_arguments, run  # noqa: E402
-from car_sim.bag.info import bag_info  # noqa: E402
-from car_sim.bag.writer import BagWriter  # noqa: E402
+from car_bag.cli import add_arguments, run  # noqa: E402
+from car_bag.info import bag_info  # noqa: E402
+from car_bag.writer import BagWriter  # noqa: E402
 
 
 @pytest.fixture

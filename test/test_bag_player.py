@@ -17,8 +17,8 @@ from geometry_msgs.msg import PoseStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
-from car_sim.bag.player import play  # noqa: E402
-from car_sim.bag.writer import BagWriter  # noqa: E402
+from car_bag.player import play  # noqa: E402
+from car_bag.writer import BagWriter  # noqa: E402
 from car_tools.processes import wait_until  # noqa: E402
 
 STEP_NS = 10_000_000

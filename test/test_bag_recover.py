@@ -12,9 +12,9 @@ from mcap.reader import make_reader  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 
-from car_sim.bag import reader, recover  # noqa: E402
-from car_sim.bag.cli import add_arguments, run  # noqa: E402
-from car_sim.bag.writer import BagWriter  # noqa: E402
+from car_bag import reader, recover  # noqa: E402
+from car_bag.cli import add_arguments, run  # noqa: E402
+from car_bag.writer import BagWriter  # noqa: E402
 
 N = 300
 

@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("rclpy")
 from rclpy.serialization import serialize_message  # noqa: E402
 
-from car_sim.bag import schemas  # noqa: E402
+from car_bag import schemas  # noqa: E402
 from ros2msg_decoder import decode, message_to_dict, parse_schema  # noqa: E402
 
 PROJECT_TYPES = [

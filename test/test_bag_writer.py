@@ -12,9 +12,9 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from car_sim.bag import qos as qos_yaml  # noqa: E402
-from car_sim.bag import reader, schemas  # noqa: E402
-from car_sim.bag.writer import BagWriter  # noqa: E402
+from car_bag import qos as qos_yaml  # noqa: E402
+from car_bag import reader, schemas  # noqa: E402
+from car_bag.writer import BagWriter  # noqa: E402
 
 OFFER = {"history": "unknown", "depth": 0, "reliability": "reliable", "durability": "transient_local",
          "deadline": {"sec": 9223372036, "nsec": 854775807},
@@ -135,7 +135,7 @@ def test_bad_options_are_refused(tmp_path):
 
 
 def test_chunk_is_flushed_by_size_and_by_time(tmp_path, monkeypatch):
-    import car_sim.bag.writer as writer_module
+    import car_bag.writer as writer_module
     now = [0.0]
     monkeypatch.setattr(writer_module.time, "monotonic", lambda: now[0])
     w = BagWriter(tmp_path / "t", chunk_size=1 << 20, max_chunk_interval=0.5)

@@ -25,9 +25,11 @@ from sensor_msgs.msg import JointState
 from car_common.bounds import DEFAULT_BOUNDS
 from car_control.reference_builder import build_reference_from_spec
 from car_control.strategies import make_strategy
-from car_sim.frames import quaternion_to_yaw, through_quaternion
-from car_sim.ros_messages import STREAM_QOS, make_drive_cmd, parse_drive_cmd, time_to_ns
-from car_sim.vehicle import DriveCommand, Vehicle
+from car_common.frames import quaternion_to_yaw, through_quaternion
+from car_common.ros.qos import STREAM_QOS
+from car_common.ros.messages import make_drive_cmd, parse_drive_cmd, time_to_ns
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle
 from car_tools.ros_run import controller_args, planner_args, simulator_args
 from car_tools.scenario import load_scenario
 

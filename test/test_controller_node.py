@@ -24,14 +24,14 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from car_control.controller_node import LATCHED, STATE_QOS, controller_arguments, gain_default, strategy_params_yaml
+from car_control.nodes.controller_node import LATCHED, STATE_QOS, controller_arguments, gain_default, strategy_params_yaml
 from car_control.reference_builder import build_reference
 from car_control.reference_messages import goal_to_msg, trajectory_to_msg
 from car_control.reference_types import Goal
 from car_control.strategies import BUILTIN_STRATEGIES, make_strategy, strategy_class
-from car_sim.frames import through_quaternion
-from car_sim.ros_messages import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
-from car_sim.vehicle import Measurement
+from car_common.frames import through_quaternion
+from car_common.ros.messages import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
+from car_common.types import Measurement
 from car_tools.processes import ProcessGroup, ros_environment, wait_until
 
 START_TIMEOUT = 30.0
@@ -98,7 +98,7 @@ STRATEGY = Bad
 LAUNCH = ("import sys; sys.path.insert(0, {path!r}); from car_control.strategies import register; "
           "register('test_counter', 'fake_counter_strategy'); register('test_goal', 'fake_goal_strategy'); "
           "register('test_bad', 'fake_bad_strategy'); "
-          "from car_control.controller_node import main; sys.exit(main(sys.argv))")
+          "from car_control.nodes.controller_node import main; sys.exit(main(sys.argv))")
 
 
 # --------------------------------------------------------------------------- helpers
@@ -340,7 +340,7 @@ class TestSharedController:
 ])
 def test_real_strategy_matches_headless_through_the_planner(client, processes, strategy, kind, curve, params, gains):
     """planner -> controller with a chapter law: the commands equal the headless ones (1e-9)."""
-    from car_control.planner_node import planner_arguments
+    from car_control.nodes.planner_node import planner_arguments
 
     rig = Rig(client)
     try:

@@ -11,7 +11,8 @@ from car_control.reference_builder import build_reference
 from car_control.strategies import make_strategy
 from car_control.strategies.base import Strategy, StrategyOutput
 from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle, VehicleConfig
 
 DEFAULT_GAINS = {"form": "car", "k_a": 15.0, "k_v": 75.0, "k_p": 125.0, "xi_init": "reference", "xi1_threshold": 0.05}
 

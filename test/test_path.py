@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 from car_control.path import (PathSequence, PathTracker, SampledPath, find_cusps, path_alphas, path_chained,
                               path_chained_inputs, path_kinematics, to_path_coordinates, x2_partials)
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle, VehicleConfig
 
 L = 1.0
 

@@ -16,7 +16,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from car_control.planner_node import LATCHED, parse_curve_params, planner_arguments
+from car_control.nodes.planner_node import LATCHED, parse_curve_params, planner_arguments
 from car_control.reference_builder import build_reference
 from car_control.reference_messages import (HEAD_SAMPLES, SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path_points,
                                             msg_to_trajectory, spec_to_trajectory)

@@ -15,8 +15,8 @@ import pytest
 pytest.importorskip("rclpy")
 from rclpy.serialization import deserialize_message  # noqa: E402
 
-from car_sim.bag import reader, recover, schemas  # noqa: E402
-from car_sim.bag.info import bag_info  # noqa: E402
+from car_bag import reader, recover, schemas  # noqa: E402
+from car_bag.info import bag_info  # noqa: E402
 from car_tools.processes import wait_until  # noqa: E402
 
 import bag_publisher  # noqa: E402
@@ -124,7 +124,7 @@ def run_in(cwd: Path, env: dict, cmd: list[str], timeout: float = 60.0) -> subpr
                           text=True, timeout=timeout)
 
 
-RECORDER = [sys.executable, "-m", "car_sim.recorder_node"]
+RECORDER = [sys.executable, "-m", "car_bag.recorder_node"]
 
 
 @pytest.mark.parametrize("flag", ["--help", "-h"])
@@ -177,9 +177,9 @@ def test_bad_parameter_default_output_creates_nothing(ros_env, tmp_path):
 
 
 EXECUTABLES = {
-    "simulator": [sys.executable, "-m", "car_sim.simulator_node"],
-    "planner": [sys.executable, "-m", "car_control.planner_node"],
-    "controller": [sys.executable, "-m", "car_control.controller_node"],
+    "simulator": [sys.executable, "-m", "car_sim.nodes.simulator_node"],
+    "planner": [sys.executable, "-m", "car_control.nodes.planner_node"],
+    "controller": [sys.executable, "-m", "car_control.nodes.controller_node"],
     "recorder": RECORDER,
     "car": [sys.executable, "-m", "car_tools.cli"],
 }
@@ -201,7 +201,7 @@ def test_every_help_starts_nothing(ros_env, tmp_path):
 def messages_on_disk(data: bytes) -> list[tuple[str, int, int, int, bytes]]:
     """``(topic, log_time, publish_time, sequence, data)`` of every message in a whole,
     CRC-valid, uncompressed chunk of raw MCAP bytes, read with struct only (independent of the
-    mcap package and of car_sim.bag): what reached the disk in complete chunks."""
+    mcap package and of car_bag): what reached the disk in complete chunks."""
     import struct
     import zlib
 

@@ -8,7 +8,8 @@ from car_control.chained import to_chained
 from car_control.curves import make_curve
 from car_control.references import (RestToRestTiming, SampledTrajectory, TimedCurve, car_reference,
                                     chained_reference, heading_rates)
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle, VehicleConfig
 
 
 def _open_loop(curve, l, duration, dt=0.001):

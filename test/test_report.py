@@ -84,14 +84,14 @@ def test_report_from_a_bag_uses_the_scenario_beside_it(tmp_path, monkeypatch):
     (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
     (bag / "park_0.mcap").write_bytes(b"")
     calls = []
-    fake = types.ModuleType("car_sim.bag.export")
+    fake = types.ModuleType("car_bag.export")
 
     def trajectory_from_bag(path):
         calls.append(str(path))
         return _arrays()
 
     fake.trajectory_from_bag = trajectory_from_bag
-    monkeypatch.setitem(sys.modules, "car_sim.bag.export", fake)
+    monkeypatch.setitem(sys.modules, "car_bag.export", fake)
     arrays, found, out = load_run(bag / "park_0.mcap")
     assert found == scenario and out == run
     assert cli.main(["report", str(bag), "--no-figures"]) == 0

@@ -119,8 +119,8 @@ def _run_and_kill(node_module: str, tmp_path, ros_env, fault=None) -> tuple[int,
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("node, module", [("controller", "car_control.controller_node"),
-                                          ("recorder", "car_sim.recorder_node")])
+@pytest.mark.parametrize("node, module", [("controller", "car_control.nodes.controller_node"),
+                                          ("recorder", "car_bag.recorder_node")])
 def test_a_node_killed_during_a_run_leaves_its_outputs_marked_incomplete(node, module, tmp_path, ros_env):
     import json
 

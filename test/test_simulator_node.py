@@ -9,9 +9,10 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from car_sim.frames import quaternion_to_yaw
-from car_sim.ros_messages import make_drive_cmd, time_to_ns
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_common.frames import quaternion_to_yaw
+from car_common.ros.messages import make_drive_cmd, time_to_ns
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle, VehicleConfig
 from car_tools.processes import node_command
 
 pytestmark = pytest.mark.ros
@@ -164,7 +165,7 @@ def test_invalid_parameters_are_refused_naming_the_parameter(ros_env, args, name
 
 
 def test_help_lists_parameters():
-    proc = subprocess.run([sys.executable, "-m", "car_sim.simulator_node", "--help"], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "car_sim.nodes.simulator_node", "--help"], capture_output=True,
                           text=True, timeout=30)
     assert proc.returncode == 0 and "wheelbase" in proc.stdout and "cmd_timeout" in proc.stdout
 

@@ -8,7 +8,7 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from car_sim.state_wire import decode_joint_state, decode_odom
+from car_common.ros.state_wire import decode_joint_state, decode_odom
 
 
 def random_odom(rng: random.Random) -> Odometry:
@@ -82,10 +82,10 @@ def test_encoders_write_what_rclpy_reads_back_as_the_same_message():
     from rclpy.serialization import deserialize_message
     from rosgraph_msgs.msg import Clock
 
-    from car_sim.frames import yaw_to_quaternion
-    from car_sim.ros_messages import make_drive_cmd, make_joint_states, make_odom
-    from car_sim.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder
-    from car_sim.vehicle import Measurement
+    from car_common.frames import yaw_to_quaternion
+    from car_common.ros.messages import make_drive_cmd, make_joint_states, make_odom
+    from car_common.ros.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder
+    from car_common.types import Measurement
 
     rng = random.Random(4)
     odom_enc = OdomEncoder("odom", "base_link")

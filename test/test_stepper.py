@@ -2,7 +2,8 @@
 import math
 
 from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle, VehicleConfig
 
 PERIOD_NS = 10_000_000
 

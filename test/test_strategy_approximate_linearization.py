@@ -9,7 +9,8 @@ from car_control.curves import make_curve
 from car_control.references import car_reference
 from car_control.strategies import make_strategy
 from car_control.strategies.approximate_linearization import eigenvalue_gains
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle, VehicleConfig
 
 
 def closed_loop(strategy, l, initial, reference, duration, dt=0.001):

@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 from car_control.path import PathSequence, SampledPath
 from car_control.reference_types import ReferenceKind
 from car_control.strategies import make_strategy
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle, VehicleConfig
 
 NAME = "input_scaling_path_following"
 

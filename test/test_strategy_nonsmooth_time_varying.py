@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 from car_control.reference_types import Goal, ReferenceKind
 from car_control.strategies import make_strategy
 from car_control.strategies.nonsmooth_time_varying import BacksteppingLaw, sampled_gain
-from car_sim.vehicle import DriveCommand, Vehicle, VehicleConfig
+from car_common.types import DriveCommand
+from car_sim.vehicle import Vehicle, VehicleConfig
 from car_tools.scenario import load_scenario
 
 NAME = "nonsmooth_time_varying"

@@ -3,8 +3,8 @@ import math
 
 import pytest
 
-from car_sim.vehicle import (ActuatorOptions, DriveCommand, NoiseOptions, Vehicle, VehicleConfig,
-                             realistic)
+from car_common.types import DriveCommand
+from car_sim.vehicle import ActuatorOptions, NoiseOptions, Vehicle, VehicleConfig, realistic
 
 
 def drive(vehicle, command, steps, period=0.01):

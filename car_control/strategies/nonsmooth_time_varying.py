@@ -39,7 +39,7 @@ from typing import Any, Sequence
 from car_control.reference_types import Goal, ReferenceKind
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 from car_control.strategies.smooth_time_varying import chained_to_car, goal_chained_state
-from car_sim.frames import to_frame
+from car_common.frames import to_frame
 
 Monomial = tuple[int, ...]  # exponents of (f, f', f'', ...)
 

@@ -18,7 +18,7 @@ Option ``task``:
   (tanh(b z/2) = (e^{bz} - 1)/(e^{bz} + 1)); eta4 = k_eta sin t while z2^2 + z3^2 + z4^2 >= epsilon,
   else 0. Chapter values: Figs. 20-26 eta2, k_u1 = 10, a = (40, 20, 20), beta = (1, 2, 3);
   Figs. 27-33 eta4, epsilon = 1e-3, k_eta = 20, k_u1 = 5. The state is expressed in the goal's frame
-  (:func:`car_sim.frames.to_frame`) and put in the chained form (8); inputs back through (9).
+  (:func:`car_common.frames.to_frame`) and put in the chained form (8); inputs back through (9).
 - ``path`` (Proposition 2, reference: a :class:`~car_control.path.SampledPath`): the same u2 on the
   path chained form (15), with u1(t) = path_speed + path_speed_amplitude sin(path_speed_frequency t)
   given (it may change sign); inputs back through the (15) input transformation.
@@ -37,7 +37,7 @@ from typing import Any
 from car_control.path import PathTracker, path_chained, path_chained_inputs
 from car_control.reference_types import Goal, ReferenceKind
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
-from car_sim.frames import to_frame
+from car_common.frames import to_frame
 
 
 def goal_chained_state(state: State, goal: Goal, wheelbase: float, cos_margin: float

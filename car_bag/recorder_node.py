@@ -1,4 +1,4 @@
-"""``recorder``: record topics of a run into a rosbag2-compatible MCAP bag (see car_sim.bag.writer).
+"""``recorder``: record topics of a run into a rosbag2-compatible MCAP bag (see car_bag.writer).
 
 Subscribes raw (CDR bytes, no deserialisation) to every discovered topic, or to a list, a regex,
 minus an exclusion regex; the subscription QoS is adapted to the publishers' offers (reliable /
@@ -29,12 +29,12 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from car_sim.fast_wait import SubscriptionPoller
-from car_sim.bag import qos as qos_yaml
-from car_sim.bag import schemas
-from car_sim.bag.writer import COMPRESSIONS, BagWriter, compression_type
-from car_sim.node_main import create_node
-from car_sim.node_params import Param, declare, non_negative, one_of, positive
+from car_common.ros.fast_wait import SubscriptionPoller
+from car_bag import qos as qos_yaml
+from car_bag import schemas
+from car_bag.writer import COMPRESSIONS, BagWriter, compression_type
+from car_common.ros.startup import create_node
+from car_common.ros.params import Param, declare, non_negative, one_of, positive
 
 #: at most this many further messages are taken from a subscription in one callback
 DRAIN_LIMIT = 500

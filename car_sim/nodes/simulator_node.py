@@ -52,19 +52,20 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
 
-from car_sim.fast_wait import SubscriptionPoller
-from car_sim.frames import quaternion_to_yaw, yaw_to_quaternion
+from car_common.ros.fast_wait import SubscriptionPoller
+from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_sim.models import MODELS
-from car_sim.node_main import create_node, freeze_heap
+from car_common.ros.startup import create_node, freeze_heap
 from car_common.bounds import pose_problem
-from car_sim.node_params import (Param, bound_params, bounds_from, declare, finite_list, non_negative, one_of, positive,
+from car_common.ros.params import (Param, bound_params, bounds_from, declare, finite_list, non_negative, one_of, positive,
                                  refuse_read_only)
-from car_sim.ros_messages import (NON_FINITE, REAR_WHEEL, STEERING, STREAM_QOS, ns_to_time, parse_drive_fields,
+from car_common.ros.qos import STREAM_QOS
+from car_common.ros.messages import (NON_FINITE, REAR_WHEEL, STEERING, ns_to_time, parse_drive_fields,
                                   time_to_ns)
-from car_sim.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder, decode_joint_state
+from car_common.ros.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder, decode_joint_state
 from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore, TickClock, TickStats, WakeMargin
-from car_sim.vehicle import (ActuatorOptions, DriveCommand, steering_for_yaw_rate, NoiseOptions, Vehicle, VehicleConfig,
-                             REALISTIC_ACTUATORS, REALISTIC_NOISE, initial_state_problem)
+from car_common.types import DriveCommand
+from car_sim.vehicle import ActuatorOptions, steering_for_yaw_rate, NoiseOptions, Vehicle, VehicleConfig, REALISTIC_ACTUATORS, REALISTIC_NOISE, initial_state_problem
 
 INF = math.inf
 #: Realtime: timers and services (the executor) are served this often, in the slack between ticks (wall s)...
@@ -176,7 +177,7 @@ class SimulatorNode(Node):
         self.joint_pub = self.create_publisher(JointState, "joint_states", reliable)
         self.clock_pub = self.create_publisher(Clock, "/clock", reliable)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        # Raw: the hot path reads the fields straight from the CDR (car_sim.state_wire).
+        # Raw: the hot path reads the fields straight from the CDR (car_common.ros.state_wire).
         self.drive_sub = self.create_subscription(JointState, "drive_cmd", self.on_drive_cmd, reliable, raw=True)
         self.cmd_vel_sub = self.create_subscription(TwistStamped, "cmd_vel", self.on_cmd_vel, 10)
         self.initial_pose_sub = self.create_subscription(PoseWithCovarianceStamped, "initialpose",
@@ -205,7 +206,7 @@ class SimulatorNode(Node):
     # -- publishing ----------------------------------------------------------------------------
     def publish_state(self) -> None:
         """odom, joint_states, then /clock for the current instant, serialized straight into
-        templates (car_sim.state_wire): the same messages as car_sim.ros_messages builds."""
+        templates (car_common.ros.state_wire): the same messages as car_common.ros.messages builds."""
         t = self.core.time_ns
         m = self.core.measure()
         _, _, qz, qw = yaw_to_quaternion(m.theta)

@@ -13,8 +13,8 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from car_sim.bag import reader
-from car_sim.frames import quaternion_to_yaw
+from car_bag import reader
+from car_common.frames import quaternion_to_yaw
 
 TRAJECTORY_COLUMNS = ("t", "x", "y", "theta", "phi", "v1", "v2")
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from car_sim.bag import qos as qos_yaml
-from car_sim.bag import reader, schemas
+from car_bag import qos as qos_yaml
+from car_bag import reader, schemas
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

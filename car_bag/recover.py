@@ -9,7 +9,7 @@ profile). The original is kept beside it as ``<file>.truncated``; ``metadata.yam
 from every file of the bag.
 
 What is lost is exactly the chunk in progress at the kill: the writer bounds it by
-``chunk_size`` bytes and ``max_chunk_interval`` seconds (see car_sim.bag.writer). A chunk whose
+``chunk_size`` bytes and ``max_chunk_interval`` seconds (see car_bag.writer). A chunk whose
 CRC does not match (a bit flip) but whose record is whole is skipped, and reading goes on.
 
 A file with nothing valid in it (empty, not MCAP, cut inside its MCAP header) is refused with a
@@ -26,11 +26,11 @@ from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Schem
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
-from car_sim.bag import metadata as md
-from car_sim.bag import qos as qos_yaml
-from car_sim.bag.reader import (MCAP_MAGIC, BagError, TopicInfo, add_summary_topics, mcap_files_in,
+from car_bag import metadata as md
+from car_bag import qos as qos_yaml
+from car_bag.reader import (MCAP_MAGIC, BagError, TopicInfo, add_summary_topics, mcap_files_in,
                                 mcap_problem, one_line)
-from car_sim.bag.writer import LIBRARY
+from car_bag.writer import LIBRARY
 
 
 DATA_END_REASON = "end of the data section"

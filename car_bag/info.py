@@ -7,7 +7,7 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from car_sim.bag.reader import BagError, bag_files, damaged, one_line
+from car_bag.reader import BagError, bag_files, damaged, one_line
 
 
 @dataclass

@@ -21,9 +21,9 @@ from typing import Any
 import yaml
 from mcap.writer import CompressionType, Writer
 
-from car_sim.bag import metadata as md
-from car_sim.bag import qos as qos_yaml
-from car_sim.bag import schemas
+from car_bag import metadata as md
+from car_bag import qos as qos_yaml
+from car_bag import schemas
 
 COMPRESSIONS = ("none", "lz4", "zstd")
 #: a Message record costs 31 bytes besides its data (opcode, length, channel, seq, two times)

@@ -18,20 +18,17 @@ from typing import Sequence
 
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from car_sim.frames import quaternion_to_yaw, yaw_to_quaternion
-from car_sim.vehicle import DriveCommand, Measurement
+from car_common.contract import DRIVE_JOINT, REAR_WHEEL_JOINT, STEERING_JOINT
+from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
+from car_common.types import DriveCommand, Measurement, State
 
-#: QoS of the 1 kHz streams (odom, joint_states, /clock, drive_cmd): reliable, and deep enough that
-#: a subscriber off the control loop (the recorder) may lag by seconds without losing a message.
-STREAM_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 NON_FINITE = "non-finite value"
-DRIVE = "drive"
-STEERING = "steering"
-REAR_WHEEL = "rear_wheel"
+DRIVE = DRIVE_JOINT
+STEERING = STEERING_JOINT
+REAR_WHEEL = REAR_WHEEL_JOINT
 
 
 def ns_to_time(ns: int) -> Time:
@@ -98,7 +95,7 @@ def parse_drive_cmd(msg: JointState) -> tuple[DriveCommand | None, str]:
 
 def parse_drive_fields(names: Sequence[str], velocity: Sequence[float], position: Sequence[float]
                        ) -> tuple[DriveCommand | None, str]:
-    """:func:`parse_drive_cmd` on the fields of the message (as :mod:`car_sim.state_wire` reads them)."""
+    """:func:`parse_drive_cmd` on the fields of the message (as :mod:`car_common.ros.state_wire` reads them)."""
     i_drive, i_steer = _index(names, DRIVE), _index(names, STEERING)
     if i_drive is None or i_steer is None:
         return None, f"names must include {DRIVE!r} and {STEERING!r}, got {list(names)}"
@@ -116,20 +113,11 @@ def parse_drive_fields(names: Sequence[str], velocity: Sequence[float], position
     return DriveCommand(v1, v2), ""
 
 
-State = tuple[float, float, float, float]
-
-
-def parse_state(odom: Odometry, joint_states: JointState) -> tuple[State | None, str]:
-    """The measured state ``(x, y, theta, phi)`` from a matching odom/joint_states pair."""
-    p = odom.pose.pose
-    q = p.orientation
-    return state_from_fields(p.position.x, p.position.y, q.x, q.y, q.z, q.w,
-                             joint_states.name, joint_states.position)
 
 
 def state_from_fields(x: float, y: float, qx: float, qy: float, qz: float, qw: float,
                       joint_names: Sequence[str], joint_positions: Sequence[float]) -> tuple[State | None, str]:
-    """:func:`parse_state` on the fields of the two messages (as :mod:`car_sim.state_wire` reads them)."""
+    """The measured state ``(x, y, theta, phi)`` from the fields of a matching odom/joint_states pair (as :mod:`car_common.ros.state_wire` reads them)."""
     if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
         return None, "non-finite odometry"
     if qx == qy == qz == qw == 0.0:

@@ -1,4 +1,4 @@
-"""Read bags written by :mod:`car_sim.bag.writer` (or by rosbag2 with the MCAP storage).
+"""Read bags written by :mod:`car_bag.writer` (or by rosbag2 with the MCAP storage).
 
 ``open_bag(path)`` accepts a bag folder (``metadata.yaml`` + ``*.mcap``) or a single ``.mcap``
 file. ``iter_messages`` yields :class:`BagMessage` in log-time order across all files of the bag;
@@ -28,9 +28,9 @@ from mcap.reader import make_reader
 from mcap.records import Footer
 from mcap.stream_reader import MAGIC_SIZE, StreamReader
 
-from car_sim.bag import metadata as md
-from car_sim.bag import qos as qos_yaml
-from car_sim.bag import schemas
+from car_bag import metadata as md
+from car_bag import qos as qos_yaml
+from car_bag import schemas
 
 
 @dataclass(frozen=True)

@@ -81,16 +81,15 @@ from car_control import reference_builder
 from car_common.bounds import DEFAULT_BOUNDS, pose_problem
 from car_control.reference_messages import (HEAD_SAMPLES, SPEC_TOPIC, goal_to_msg, path_to_msg, trajectory_spec,
                                             trajectory_to_msg)
-from car_sim.node_main import create_node
-from car_sim.node_params import Param, check_value, coerce, finite_list, one_of, positive
+from car_common.ros.qos import LATCHED
+from car_common.ros.startup import create_node
+from car_common.ros.params import Param, check_value, coerce, finite_list, one_of, positive
 
 KINDS = reference_builder.KINDS
 DIRECTIONS = reference_builder.DIRECTIONS
 MAX_TRAJECTORY_SAMPLES = 1_000_000
 
 SPIN_PERIOD = 0.02  # s between executor wake-ups (see main)
-LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 TOPICS = {"trajectory": "reference_trajectory", "path": "reference_path", "goal": "goal_pose"}
 
 
@@ -236,7 +235,7 @@ class PlannerNode(Node):
         self.table = parameter_table()
         self.by_name = {p.name: p for p in self.table}
         descriptors = {}
-        from car_sim.node_params import descriptor  # the shared descriptor format
+        from car_common.ros.params import descriptor  # the shared descriptor format
 
         for p in self.table:
             descriptors[p.name] = descriptor(p)

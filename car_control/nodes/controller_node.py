@@ -3,7 +3,7 @@
 A thin ROS shell around :meth:`car_control.strategies.base.Strategy.safe_command`: it pairs
 ``odom`` and ``joint_states`` by header stamp (exact integer nanoseconds), takes the reference its
 strategy needs, and answers each state on ``drive_cmd`` with ``(v1, v2)`` stamped like the state
-(the message of :func:`car_sim.ros_messages.make_drive_cmd`, serialized by :mod:`car_sim.state_wire`); the law is evaluated at ``t = stamp_ns * 1e-9`` s
+(the message of :func:`car_common.ros.messages.make_drive_cmd`, serialized by :mod:`car_common.ros.state_wire`); the law is evaluated at ``t = stamp_ns * 1e-9`` s
 (absolute sim time), exactly as the headless runner does.
 
 Parameters (``--ros-args -p name:=value`` or ``--params-file config/strategies/<name>.yaml``):
@@ -134,11 +134,12 @@ from car_control.reference_messages import (SPEC_TOPIC, is_head_of, msg_to_goal,
                                             spec_to_trajectory)
 from car_control.reference_types import ReferenceKind
 from car_control.strategies.base import Strategy, describe_range, validate_gains
-from car_sim.node_main import create_node, freeze_heap
-from car_sim.frames import quaternion_to_yaw
-from car_sim.node_params import Param, bound_params, bounds_from, check_value, coerce, one_of, positive
-from car_sim.ros_messages import DRIVE, STEERING, STREAM_QOS, state_from_fields
-from car_sim.state_wire import JointStateEncoder, JointStateFields, OdomPose, decode_joint_state, decode_odom
+from car_common.ros.startup import create_node, freeze_heap
+from car_common.frames import quaternion_to_yaw
+from car_common.ros.params import Param, bound_params, bounds_from, check_value, coerce, one_of, positive
+from car_common.ros.qos import LATCHED, STATE_QOS, STREAM_QOS
+from car_common.ros.messages import DRIVE, STEERING, state_from_fields
+from car_common.ros.state_wire import JointStateEncoder, JointStateFields, OdomPose, decode_joint_state, decode_odom
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
 MODES = (LOCKSTEP, REALTIME)
@@ -151,9 +152,6 @@ STAMP_RESTART_NS = 1_000_000_000  # realtime: a state this much older than the n
 DIAGNOSTICS_PERIOD = 0.5    # s of wall time
 HOUSEKEEPING_PERIOD = 0.05  # s of wall time (expiry of a held lockstep state)
 
-STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 REFERENCE_TOPICS = {ReferenceKind.TRAJECTORY: "reference_trajectory", ReferenceKind.PATH: "reference_path",
                     ReferenceKind.GOAL: "goal_pose"}
 
@@ -242,7 +240,7 @@ def strategy_params_yaml(name: str, node_name: str = "controller") -> str:
 def write_strategy_params_files(directory: str | None = None) -> list[str]:
     """(Re)write ``config/strategies/<name>.yaml`` for every registered strategy; returns the paths.
 
-    ``python -c "from car_control.controller_node import write_strategy_params_files as w; w()"``
+    ``python -c "from car_control.nodes.controller_node import write_strategy_params_files as w; w()"``
     """
     from pathlib import Path
 
@@ -307,7 +305,7 @@ class ControllerNode(Node):
         super().__init__("controller")
         self.available, self.unavailable = discover_strategies()
         self.by_name = {p.name: p for p in PARAMETERS}
-        from car_sim.node_params import descriptor  # the shared descriptor format
+        from car_common.ros.params import descriptor  # the shared descriptor format
 
         for p in PARAMETERS:
             self.declare_parameter(p.name, p.default, descriptor(p))
@@ -331,7 +329,7 @@ class ControllerNode(Node):
         self._odom_wait: dict[int, OdomPose] = {}
         self._js_wait: dict[int, JointStateFields] = {}
         self._last_stamp: int | None = None
-        self._last_cmd: bytes | None = None     # serialized drive_cmd (car_sim.state_wire)
+        self._last_cmd: bytes | None = None     # serialized drive_cmd (car_common.ros.state_wire)
         self._cmd_wire = JointStateEncoder([DRIVE, STEERING], 0, 2)
         self._latest: tuple[int, OdomPose, JointStateFields] | None = None   # realtime
         self._held: tuple[int, OdomPose, JointStateFields] | None = None     # lockstep, waiting for a reference
@@ -358,7 +356,7 @@ class ControllerNode(Node):
 
         self.cmd_pub = self.create_publisher(JointState, "drive_cmd", STREAM_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        # Raw: the hot path reads stamp, pose and steering straight from the CDR (car_sim.state_wire).
+        # Raw: the hot path reads stamp, pose and steering straight from the CDR (car_common.ros.state_wire).
         self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, STATE_QOS, raw=True)
         self.js_sub = self.create_subscription(JointState, "joint_states", self._on_joint_states, STATE_QOS, raw=True)
         # The spec first (a planner's spec usually arrives before its head then). Raw: a big
@@ -834,7 +832,7 @@ def main(argv: list[str] | None = None) -> int:
     node, code = create_node("controller", ControllerNode, argv, lambda: f"{__doc__}\n{describe_parameters()}")
     if node is None:
         return code
-    from car_sim.fast_wait import SubscriptionPoller
+    from car_common.ros.fast_wait import SubscriptionPoller
 
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)

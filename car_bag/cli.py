@@ -23,18 +23,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.bag_command == "info":
-        from car_sim.bag.info import bag_info, format_info
+        from car_bag.info import bag_info, format_info
         print(format_info(bag_info(args.bag)))
         return 0
     if args.bag_command == "export":
-        from car_sim.bag.export import export_csv
+        from car_bag.export import export_csv
         bag = Path(args.bag)
         out = Path(args.out) if args.out else bag.with_name(bag.stem + "_csv")
         for path in export_csv(bag, out, args.topics, args.namespace):
             print(path)
         return 0
     if args.bag_command == "recover":
-        from car_sim.bag.recover import recover_bag
+        from car_bag.recover import recover_bag
         results = recover_bag(args.bag, keep_original=not args.no_backup)
         for result in results:
             print(result.note())

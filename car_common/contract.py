@@ -1,0 +1,33 @@
+"""The topic contract every node and tool shares (docs/design.md, "Topics"): names, joint names and
+frame ids. Pure strings, no ROS; the QoS profiles that go with them are in :mod:`car_common.ros.qos`.
+
+Relative names are resolved in the node's namespace (``ros2 run ... --ros-args -r __ns:=/car1``);
+``/clock`` and ``/diagnostics`` are global by ROS convention.
+"""
+from __future__ import annotations
+
+# --- the world's outputs (simulator -> controller, recorder) ------------------------------------
+ODOM = "odom"                  #: nav_msgs/Odometry: rear-axle midpoint in ODOM_FRAME; v1, theta'
+JOINT_STATES = "joint_states"  #: sensor_msgs/JointState: steering (phi, phi'), rear_wheel (angle, rate)
+CLOCK = "/clock"               #: rosgraph_msgs/Clock: simulated time, one message per step
+DIAGNOSTICS = "/diagnostics"   #: diagnostic_msgs/DiagnosticArray: counters of every node
+
+# --- the decisions' outputs (controller -> simulator) -------------------------------------------
+DRIVE_CMD = "drive_cmd"        #: sensor_msgs/JointState: velocity [v1, v2] of joints [drive, steering]
+CMD_VEL = "cmd_vel"            #: geometry_msgs/TwistStamped: unicycle-style command (teleop)
+INITIAL_POSE = "initialpose"   #: geometry_msgs/PoseWithCovarianceStamped: teleport the car
+
+# --- the planner's outputs (planner -> controller), latched -------------------------------------
+REFERENCE_TRAJECTORY = "reference_trajectory"  #: nav_msgs/Path, timed poses with derivatives
+REFERENCE_PATH = "reference_path"              #: nav_msgs/Path, geometric path
+GOAL_POSE = "goal_pose"                        #: geometry_msgs/PoseStamped, a posture to stabilize
+REFERENCE_SPEC = "reference_spec"              #: std_msgs/String, JSON: how to sample the trajectory
+
+# --- joint names -------------------------------------------------------------------------------
+DRIVE_JOINT = "drive"          #: drive_cmd: the driving velocity v1 (m/s)
+STEERING_JOINT = "steering"    #: drive_cmd and joint_states: steering angle phi (rad), rate v2 (rad/s)
+REAR_WHEEL_JOINT = "rear_wheel"  #: joint_states: rear wheel angle (rad) and rate (rad/s)
+
+# --- frames (REP 105) --------------------------------------------------------------------------
+ODOM_FRAME = "odom"
+BASE_FRAME = "base_link"

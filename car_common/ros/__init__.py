@@ -1,0 +1,1 @@
+"""What every node needs from ROS: the wire codecs, QoS, parameters, start-up and loops."""

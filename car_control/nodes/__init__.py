@@ -1,0 +1,1 @@
+"""The decisions' ROS nodes: thin shells around :mod:`car_control`."""

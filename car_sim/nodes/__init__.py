@@ -1,0 +1,1 @@
+"""The world's ROS nodes: thin shells around :mod:`car_sim`."""
