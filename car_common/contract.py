@@ -18,7 +18,7 @@ CMD_VEL = "cmd_vel"            #: geometry_msgs/TwistStamped: unicycle-style com
 INITIAL_POSE = "initialpose"   #: geometry_msgs/PoseWithCovarianceStamped: teleport the car
 
 # --- the planner's outputs (planner -> controller), latched -------------------------------------
-REFERENCE_TRAJECTORY = "reference_trajectory"  #: nav_msgs/Path, timed poses with derivatives
+REFERENCE_TRAJECTORY = "reference_trajectory"  #: trajectory_msgs/MultiDOFJointTrajectory, timed poses with derivatives
 REFERENCE_PATH = "reference_path"              #: nav_msgs/Path, geometric path
 GOAL_POSE = "goal_pose"                        #: geometry_msgs/PoseStamped, a posture to stabilize
 REFERENCE_SPEC = "reference_spec"              #: std_msgs/String, JSON: how to sample the trajectory

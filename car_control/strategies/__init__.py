@@ -1,27 +1,29 @@
 """Registry of control strategies: name -> class, one module per strategy.
 
-``make_strategy(name, wheelbase, gains)`` builds one; unknown names are refused with the list of
-known ones. Modules are imported on first use.
+Every module of this package (other than ``base`` and private ``_*`` modules) is a strategy: the
+module's name is the strategy's name and its ``STRATEGY`` is the class, so adding a strategy is
+adding a module (docs: README, "Adding a strategy"). ``make_strategy(name, wheelbase, gains)``
+builds one; unknown names are refused with the list of known ones. Modules are imported on first
+use; :func:`register` adds one defined outside the package.
 """
 from __future__ import annotations
 
 import importlib
+import pkgutil
 from typing import Any, Mapping
 
 from car_control.strategies.base import Strategy, StrategyOutput  # noqa: F401
 
+_NOT_STRATEGIES = {"base"}
+
 #: strategy name -> module that defines it (the module's ``STRATEGY`` is the class).
 _MODULES: dict[str, str] = {
-    "approximate_linearization": "car_control.strategies.approximate_linearization",
-    "static_feedback_linearization": "car_control.strategies.static_feedback_linearization",
-    "dynamic_feedback_linearization": "car_control.strategies.dynamic_feedback_linearization",
-    "input_scaling_path_following": "car_control.strategies.input_scaling_path_following",
-    "smooth_time_varying": "car_control.strategies.smooth_time_varying",
-    "nonsmooth_time_varying": "car_control.strategies.nonsmooth_time_varying",
+    info.name: f"{__name__}.{info.name}"
+    for info in pkgutil.iter_modules(__path__)
+    if not info.ispkg and not info.name.startswith("_") and info.name not in _NOT_STRATEGIES
 }
 
-
-#: The strategies this package ships (the chapter's six families); ``register`` may add more.
+#: The strategies this package ships (found in it); ``register`` may add more.
 BUILTIN_STRATEGIES: tuple[str, ...] = tuple(sorted(_MODULES))
 
 
