@@ -9,19 +9,7 @@ from car_control.curves import make_curve
 from car_control.references import car_reference
 from car_control.strategies import make_strategy
 from car_control.strategies.approximate_linearization import eigenvalue_gains
-from car_common.types import DriveCommand
-from car_sim.vehicle import Vehicle, VehicleConfig
-
-
-def closed_loop(strategy, l, initial, reference, duration, dt=0.001):
-    veh = Vehicle(VehicleConfig(wheelbase=l), initial)
-    rows = []
-    for k in range(int(round(duration / dt))):
-        t = k * dt
-        out = strategy.safe_command(t, veh.state, reference)
-        rows.append((t, veh.state, out))
-        veh.step(DriveCommand(out.drive_velocity, out.steering_rate), dt)
-    return rows
+from closed_loop_helpers import closed_loop
 
 
 FIG05_START = from_chained(-2.0, 0.0, math.pi, -1.0, 1.0)

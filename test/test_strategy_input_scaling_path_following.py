@@ -11,20 +11,10 @@ from hypothesis import strategies as st
 from car_control.path import PathSequence, SampledPath
 from car_control.reference_types import ReferenceKind
 from car_control.strategies import make_strategy
-from car_common.types import DriveCommand
-from car_sim.vehicle import Vehicle, VehicleConfig
+from closed_loop_helpers import closed_loop
 
 NAME = "input_scaling_path_following"
-
-
-def closed_loop(strategy, path, start, duration, period=0.005):
-    car = Vehicle(VehicleConfig(wheelbase=1.0), start)
-    log = []
-    for k in range(int(round(duration / period))):
-        out = strategy.safe_command(k * period, car.state, path)
-        log.append((k * period, car.state, out))
-        car.step(DriveCommand(out.drive_velocity, out.steering_rate), period)
-    return log
+PERIOD = 0.005  # s
 
 
 def circle_path(radius=5.0):
@@ -45,7 +35,7 @@ def test_declares_path_reference_and_chapter_consistent_gains():
 def test_converges_to_a_circle_from_offsets(speed, offset, heading):
     path = circle_path()
     start = (5.0 + offset, 0.0, math.pi / 2 + heading, 0.0)
-    log = closed_loop(make_strategy(NAME, 1.0, {"path_speed": speed}), path, start, 25.0)
+    log = closed_loop(make_strategy(NAME, 1.0, {"path_speed": speed}), 1.0, start, path, 25.0, PERIOD)
     d0 = abs(log[0][2].diagnostics["d"])
     final = log[-1][2].diagnostics
     assert d0 == pytest.approx(abs(offset), abs=1e-6)
@@ -57,7 +47,7 @@ def test_converges_to_a_circle_from_offsets(speed, offset, heading):
 def test_converges_to_a_sinusoid():
     xs = np.linspace(0, 12, 241)
     path = SampledPath.from_points(xs, np.sin(xs))
-    log = closed_loop(make_strategy(NAME, 1.0), path, (0.0, 0.5, 0.0, 0.0), 14.0)
+    log = closed_loop(make_strategy(NAME, 1.0), 1.0, (0.0, 0.5, 0.0, 0.0), path, 14.0, PERIOD)
     tail = [abs(out.diagnostics["d"]) for t, _, out in log if t > 10.0]
     assert max(tail) < 5e-3
 
@@ -66,7 +56,7 @@ def test_follows_a_path_with_a_cusp_reversing_after_it():
     xs = np.concatenate([np.linspace(0, 6, 61), np.linspace(6, 0, 61)[1:]])
     ys = np.concatenate([np.zeros(61), 0.05 * np.linspace(0, 6, 61)[1:] ** 2])
     path = PathSequence.from_points(xs, ys)
-    log = closed_loop(make_strategy(NAME, 1.0), path, (0.0, 0.3, 0.0, 0.0), 12.5)
+    log = closed_loop(make_strategy(NAME, 1.0), 1.0, (0.0, 0.3, 0.0, 0.0), path, 12.5, PERIOD)
     before = [out for t, _, out in log if t < 5.9]
     after = [out for t, _, out in log if t > 7.0]
     assert all(o.drive_velocity > 0 and o.diagnostics["segment"] == 0 for o in before)

@@ -11,25 +11,18 @@ from hypothesis import strategies as st
 from car_control.reference_types import Goal, ReferenceKind
 from car_control.strategies import make_strategy
 from car_control.strategies.nonsmooth_time_varying import BacksteppingLaw, sampled_gain
-from car_common.types import DriveCommand
-from car_sim.vehicle import Vehicle, VehicleConfig
 from car_tools.scenario import load_scenario
+from closed_loop_helpers import closed_loop
 
 NAME = "nonsmooth_time_varying"
 TWO_PI = 2 * math.pi
 
 
-def closed_loop(name, period=0.002, duration=None):
+def scenario_loop(name, period, duration):
+    """The closed loop of scenario ``name`` towards the origin, for ``duration`` s in steps of ``period`` s."""
     sc = load_scenario(name)
     s = make_strategy(sc.strategy.name, sc.vehicle.wheelbase, sc.strategy.gains)
-    car = Vehicle(VehicleConfig(wheelbase=1.0), sc.initial_state)
-    log = []
-    for k in range(int(round((duration or sc.duration) / period))):
-        t = k * period
-        out = s.safe_command(t, car.state, Goal())
-        log.append((t, car.state, out))
-        car.step(DriveCommand(out.drive_velocity, out.steering_rate), period)
-    return log
+    return closed_loop(s, 1.0, sc.initial_state, Goal(), duration, period)
 
 
 def test_defaults_are_the_chapter_values():
@@ -131,7 +124,7 @@ def envelope(log, q_index, h):
 @pytest.mark.parametrize("scenario", ["fig34_nonsmooth_tv_I", "fig41_nonsmooth_tv_II"])
 def test_u1_switches_only_at_multiples_of_T_and_X2_decays_faster_than_x(scenario):
     period = 0.002
-    log = closed_loop(scenario, period, duration=8 * TWO_PI)
+    log = scenario_loop(scenario, period, 8 * TWO_PI)
     changes = sign_changes(log)
     print(f"{scenario}: u1 sign changes at {[round(t, 3) for t in changes]} s")
     assert changes

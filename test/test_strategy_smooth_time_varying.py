@@ -11,21 +11,10 @@ from hypothesis import strategies as st
 from car_control.path import SampledPath
 from car_control.reference_types import Goal, ReferenceKind
 from car_control.strategies import make_strategy
-from car_common.types import DriveCommand
-from car_sim.vehicle import Vehicle, VehicleConfig
 from car_tools.scenario import load_scenario
+from closed_loop_helpers import closed_loop
 
 NAME = "smooth_time_varying"
-
-
-def closed_loop(strategy, reference, start, duration, period):
-    car = Vehicle(VehicleConfig(wheelbase=1.0), start)
-    log = []
-    for k in range(int(round(duration / period))):
-        out = strategy.safe_command(k * period, car.state, reference)
-        log.append((k * period, car.state, out))
-        car.step(DriveCommand(out.drive_velocity, out.steering_rate), period)
-    return log, car.state
 
 
 def scenario_strategy(name):
@@ -72,7 +61,8 @@ def test_law_73_and_heat_functions():
 
 def test_fig27_eta4_practical_convergence():
     sc, s = scenario_strategy("fig27_smooth_tv_eta4")
-    log, final = closed_loop(s, Goal(), sc.initial_state, sc.duration, 0.001)
+    log = closed_loop(s, 1.0, sc.initial_state, Goal(), sc.duration, 0.001)
+    final = log.final_state
     x, y, theta, phi = final
     last_move = max(t for t, _, out in log if abs(out.drive_velocity) > 1e-3)
     print(f"fig27: stops moving (|v1| < 1e-3) at {last_move:.2f} s; final cartesian error "
@@ -85,7 +75,8 @@ def test_fig27_eta4_practical_convergence():
 
 def test_fig20_eta2_converges_and_lyapunov_never_increases():
     sc, s = scenario_strategy("fig20_smooth_tv_eta2")
-    log, final = closed_loop(s, Goal(), sc.initial_state, 30.0, 0.005)
+    log = closed_loop(s, 1.0, sc.initial_state, Goal(), 30.0, 0.005)
+    final = log.final_state
     v = [out.diagnostics["lyapunov"] for _, _, out in log]
     print(f"fig20 after 30 s: state {tuple(round(q, 4) for q in final)}, V {v[0]:.3g} -> {v[-1]:.3g}")
     assert v[-1] < 3e-3 * v[0]
@@ -97,7 +88,7 @@ def test_path_task_lyapunov_never_increases_with_u1_changing_sign():
     a = np.linspace(0, 2 * math.pi, 629)
     path = SampledPath.from_points(5 * np.cos(a), 5 * np.sin(a))
     s = make_strategy(NAME, 1.0, {"task": "path", "path_speed": 0.2, "path_speed_amplitude": 1.0})
-    log, _ = closed_loop(s, path, (5.5, 0.0, math.pi / 2 + 0.3, 0.0), 30.0, 0.005)
+    log = closed_loop(s, 1.0, (5.5, 0.0, math.pi / 2 + 0.3, 0.0), path, 30.0, 0.005)
     u1 = [out.diagnostics["u1"] for _, _, out in log]
     assert min(u1) < -0.5 and max(u1) > 0.5  # u1 really changes sign
     v = [out.diagnostics["lyapunov"] for _, _, out in log]
@@ -113,8 +104,9 @@ def test_goal_not_at_origin_is_the_same_motion_in_its_frame():
     start_local = (0.0, -2.0, 0.1, 0.0)
     start = (goal.x + c * start_local[0] - s_ * start_local[1], goal.y + s_ * start_local[0] + c * start_local[1],
              goal.theta + start_local[2], 0.0)
-    _, final_local = closed_loop(make_strategy(NAME, 1.0, {"heat": "eta4", "k_u1": 5.0}), Goal(), start_local, 10, 0.002)
-    _, final = closed_loop(make_strategy(NAME, 1.0, {"heat": "eta4", "k_u1": 5.0}), goal, start, 10, 0.002)
+    gains = {"heat": "eta4", "k_u1": 5.0}
+    final_local = closed_loop(make_strategy(NAME, 1.0, gains), 1.0, start_local, Goal(), 10, 0.002).final_state
+    final = closed_loop(make_strategy(NAME, 1.0, gains), 1.0, start, goal, 10, 0.002).final_state
     dx, dy = final[0] - goal.x, final[1] - goal.y
     assert (c * dx + s_ * dy, -s_ * dx + c * dy, final[2] - goal.theta) == pytest.approx(final_local[:3], abs=1e-6)
 
