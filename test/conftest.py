@@ -1,4 +1,5 @@
-"""Shared fixtures: a private ROS domain per test session, and process groups that always stop."""
+"""Shared fixtures only: a private ROS domain per test session, process groups that always stop, and
+an in-process ROS client (:class:`ros_clients.RosClient`) that always closes."""
 from __future__ import annotations
 
 import os
@@ -7,6 +8,7 @@ import random
 import pytest
 
 from car_tools.processes import ProcessGroup, ros_environment
+from ros_clients import RosClient
 
 
 def _pick_domain() -> int:
@@ -37,41 +39,6 @@ def processes(ros_env, tmp_path):
         yield group
     finally:
         group.stop_all()
-
-
-class RosClient:
-    """An rclpy node in the test process, in its own context (no global rclpy state)."""
-
-    def __init__(self, name: str = "test_client"):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def spin_until(self, predicate, timeout: float) -> bool:
-        """Spin until ``predicate()`` is true; False if ``timeout`` (s) passed first."""
-        import time
-
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=0.02)
-        return bool(predicate())
-
-    def spin_for(self, seconds: float) -> None:
-        self.spin_until(lambda: False, seconds)
-
-    def close(self) -> None:
-        import rclpy
-
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 @pytest.fixture

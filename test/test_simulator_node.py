@@ -86,7 +86,7 @@ def _lockstep_run(processes, ros_client, name, steps=60, period=0.01):
 
 
 def test_lockstep_is_deterministic_and_matches_the_pure_model(processes, ros_env):
-    from conftest import RosClient
+    from ros_clients import RosClient
     runs = []
     for i in range(2):
         client = RosClient(f"client{i}")
