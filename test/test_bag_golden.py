@@ -13,7 +13,6 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from car_bag import qos as qos_yaml  # noqa: E402
 from car_bag import reader, schemas  # noqa: E402
 from car_tools.processes import wait_until  # noqa: E402
-
 from test_recorder_node import by_topic, start_recorder  # noqa: E402
 
 

@@ -8,8 +8,8 @@ import yaml
 
 pytest.importorskip("rclpy")
 from mcap.reader import make_reader  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from car_bag.cli import add_arguments, run  # noqa: E402

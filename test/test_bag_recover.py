@@ -7,10 +7,11 @@ import pytest
 import yaml
 
 pytest.importorskip("rclpy")
-from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st
 from mcap.reader import make_reader  # noqa: E402
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from car_bag import reader, recover  # noqa: E402
 from car_bag.cli import add_arguments, run  # noqa: E402

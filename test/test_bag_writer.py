@@ -8,8 +8,8 @@ import yaml
 
 pytest.importorskip("rclpy")
 from mcap.reader import make_reader  # noqa: E402
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from car_bag import qos as qos_yaml  # noqa: E402

@@ -3,9 +3,19 @@ import math
 
 import pytest
 
-from car_common.bounds import (DEFAULT_BOUNDS, NON_FINITE, SPEED_BOUND, STEERING_ANGLE_BOUND, STEERING_RATE_BOUND,
-                               WORKSPACE_BOUND, Bounds, command_problem, pose_problem, saturate_command,
-                               state_problem)
+from car_common.bounds import (
+    DEFAULT_BOUNDS,
+    NON_FINITE,
+    SPEED_BOUND,
+    STEERING_ANGLE_BOUND,
+    STEERING_RATE_BOUND,
+    WORKSPACE_BOUND,
+    Bounds,
+    command_problem,
+    pose_problem,
+    saturate_command,
+    state_problem,
+)
 
 
 def test_defaults_accept_the_chapter_peaks():

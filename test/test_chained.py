@@ -3,9 +3,18 @@ import math
 
 import pytest
 
-from car_control.chained import (car_inputs_to_chained, chained_inputs_to_car, clamp_heading_for_chained,
-                                  clamp_steering, from_chained, to_chained, unicycle_chained_inputs_to_unicycle,
-                                  unicycle_from_chained, unicycle_inputs_to_chained, unicycle_to_chained)
+from car_control.chained import (
+    car_inputs_to_chained,
+    chained_inputs_to_car,
+    clamp_heading_for_chained,
+    clamp_steering,
+    from_chained,
+    to_chained,
+    unicycle_chained_inputs_to_unicycle,
+    unicycle_from_chained,
+    unicycle_inputs_to_chained,
+    unicycle_to_chained,
+)
 from car_sim.models import rear_drive, unicycle
 
 
@@ -17,16 +26,16 @@ def _numeric_rate(transform, q, qdot, h=1e-6):
 
 @pytest.mark.parametrize("q", [(0.3, -0.2, 0.4, 0.2), (1.0, 2.0, -1.1, -0.5), (0.0, 0.0, 2.8, 0.3)])
 def test_car_chained_roundtrip_and_dynamics(q):
-    l = 0.7
-    x = to_chained(*q, l)
-    back = from_chained(*x, l)
+    wheelbase = 0.7
+    x = to_chained(*q, wheelbase)
+    back = from_chained(*x, wheelbase)
     theta = math.atan(math.tan(q[2]))  # (8) is defined modulo pi in theta
     assert back[0] == pytest.approx(q[0]) and back[1] == pytest.approx(q[1])
     assert back[2] == pytest.approx(theta)
     u1, u2 = 0.8, -1.3
-    v1, v2 = chained_inputs_to_car(u1, u2, q[2], q[3], l)
-    assert car_inputs_to_chained(v1, v2, q[2], q[3], l) == pytest.approx((u1, u2))
-    rate = _numeric_rate(lambda a, b, c, d: to_chained(a, b, c, d, l), q, rear_drive(*q, v1, v2, l))
+    v1, v2 = chained_inputs_to_car(u1, u2, q[2], q[3], wheelbase)
+    assert car_inputs_to_chained(v1, v2, q[2], q[3], wheelbase) == pytest.approx((u1, u2))
+    rate = _numeric_rate(lambda a, b, c, d: to_chained(a, b, c, d, wheelbase), q, rear_drive(*q, v1, v2, wheelbase))
     assert rate == pytest.approx([u1, u2, x[1] * u1, x[2] * u1], rel=1e-6, abs=1e-6)  # (10)
 
 

@@ -3,8 +3,14 @@ import math
 
 import pytest
 
-from car_control.chained_general import (ChainedOutputMap, advance_integrator_chain, chained_dynamics,
-                                          integrate_chained, repeated_pole_gains, tracking_input)
+from car_control.chained_general import (
+    ChainedOutputMap,
+    advance_integrator_chain,
+    chained_dynamics,
+    integrate_chained,
+    repeated_pole_gains,
+    tracking_input,
+)
 
 
 def test_dynamics():

@@ -8,7 +8,8 @@ import json
 import pytest
 
 pytest.importorskip("rclpy")
-from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st
 from rclpy.serialization import serialize_message  # noqa: E402
 
 from car_control import reference_messages as rm  # noqa: E402

@@ -7,11 +7,11 @@ import math
 import pytest
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds
+from car_common.types import DriveCommand
 from car_control.reference_builder import build_reference
 from car_control.strategies import make_strategy
 from car_control.strategies.base import Strategy, StrategyOutput
 from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore
-from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle, VehicleConfig
 
 DEFAULT_GAINS = {"form": "car", "k_a": 15.0, "k_v": 75.0, "k_p": 125.0, "xi_init": "reference", "xi1_threshold": 0.05}
@@ -82,7 +82,7 @@ def test_headless_runner_saturates_exactly_as_the_controller_and_reports_it(monk
     import car_tools.headless as headless
     from car_tools.scenario import load_scenario
 
-    monkeypatch.setattr(headless, "make_strategy", lambda name, l, gains: Wild(80.0, -924.0))
+    monkeypatch.setattr(headless, "make_strategy", lambda name, wheelbase, gains: Wild(80.0, -924.0))
     arrays, guards, _, _ = headless.simulate(load_scenario("default", ["duration=0.01"]))
     assert set(arrays["v1"]) == {50.0} and set(arrays["v2"]) == {-100.0}
     assert guards["saturated_speed_bound"]["count"] == guards["saturated_steering_rate_bound"]["count"] == 11

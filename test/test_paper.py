@@ -24,7 +24,8 @@ def _tracking(t_conv, peak_y, max_v1, rel=(0.001, 0.001)):
 
 def _goal(changes, settle, final=(0.0, 0.03, 0.001, 0.005), enter=17.0):
     fx, fy, fth, fph = final
-    return {"kind": "goal", "final_error": {"x": fx, "y": fy, "theta": fth, "phi": fph, "cartesian": math.hypot(fx, fy)},
+    return {"kind": "goal",
+            "final_error": {"x": fx, "y": fy, "theta": fth, "phi": fph, "cartesian": math.hypot(fx, fy)},
             "tolerances": [{"position_m": 0.05, "angle_rad": 0.02, "time_to_enter": enter}],
             "settle_times": {"0.01": dict(zip(("x", "y", "theta", "phi"), settle))},
             "v1_sign_changes": {"count": len(changes), "intervals": [[c - 1e-3, c + 1e-3] for c in changes]},

@@ -75,7 +75,8 @@ print(" ".join(out), flush=True)
 @needs_linux
 def test_process_group_places_a_process_and_every_thread_it_starts(tmp_path):
     cpu = max(os.sched_getaffinity(0))
-    with ProcessGroup(dict(os.environ), log_dir=tmp_path, placement={"child": Placement(frozenset({cpu}), True)}) as group:
+    placement = {"child": Placement(frozenset({cpu}), True)}
+    with ProcessGroup(dict(os.environ), log_dir=tmp_path, placement=placement) as group:
         proc = group.start("child", [sys.executable, "-c", CHILD])
         assert proc.wait(20) == 0
         assert group.placement_problems() == []

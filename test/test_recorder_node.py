@@ -15,11 +15,10 @@ import pytest
 pytest.importorskip("rclpy")
 from rclpy.serialization import deserialize_message  # noqa: E402
 
+import bag_publisher  # noqa: E402
 from car_bag import reader, recover, schemas  # noqa: E402
 from car_bag.info import bag_info  # noqa: E402
 from car_tools.processes import wait_until  # noqa: E402
-
-import bag_publisher  # noqa: E402
 from ros2msg_decoder import decode, message_to_dict  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -59,7 +58,8 @@ def test_round_trip_1khz_sim_time_zero_loss(processes, tmp_path):
     messages = by_topic(bag)
     # zero loss on odom, joint_states, drive_cmd and /clock at 1 kHz
     for topic in ["/odom", "/joint_states", "/drive_cmd", "/clock"]:
-        assert len(messages[topic]) == count == summary["counts"][topic.lstrip("/") if topic != "/clock" else "/clock"], topic
+        counted = summary["counts"][topic.lstrip("/") if topic != "/clock" else "/clock"]
+        assert len(messages[topic]) == count == counted, topic
     # latched topics published before the recorder subscribed still arrive (TRANSIENT_LOCAL)
     assert len(messages["/reference_path"]) == 1 and len(messages["/goal_pose"]) == 1
     # content equal to what was published, in order

@@ -2,7 +2,8 @@
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from car_control.chained import from_chained
 from car_control.curves import make_curve
@@ -10,7 +11,6 @@ from car_control.references import car_reference
 from car_control.strategies import make_strategy
 from car_control.strategies.approximate_linearization import eigenvalue_gains
 from closed_loop_helpers import closed_loop
-
 
 FIG05_START = from_chained(-2.0, 0.0, math.pi, -1.0, 1.0)
 

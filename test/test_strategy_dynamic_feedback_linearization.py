@@ -2,7 +2,8 @@
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from car_control.chained import from_chained
 from car_control.curves import make_curve
@@ -51,9 +52,9 @@ def test_fig09_against_fig05():
 
 def test_exact_reproduction_from_the_reference_initial_state():
     """Started on the reference with xi from (44), the errors stay at (nearly) zero."""
-    l, curve = 1.0, make_curve("sinusoid")
-    ref0 = car_reference(curve.sample(0.0), l)
-    rows = closed_loop(make_strategy("dynamic_feedback_linearization", l), l, ref0[:4], curve, 3.0)
+    wheelbase, curve = 1.0, make_curve("sinusoid")
+    ref0 = car_reference(curve.sample(0.0), wheelbase)
+    rows = closed_loop(make_strategy("dynamic_feedback_linearization", wheelbase), wheelbase, ref0[:4], curve, 3.0)
     assert max(math.hypot(o.diagnostics["ex"], o.diagnostics["ey"]) for _, _, o in rows) < 2e-3
 
 
@@ -62,9 +63,9 @@ def test_exact_reproduction_from_the_reference_initial_state():
     ("eight", {}, (-0.2, -0.2, 0.0, 0.0), 8.0),            # fig16 scenario
     ("circle", {"radius": 0.5, "angular_velocity": -1.0}, (0.3, 0.3, 1.0, 0.2), 8.0)])
 def test_car_form_converges(curve, params, start, duration):
-    l = 0.1
-    strategy = make_strategy("dynamic_feedback_linearization", l, {"form": "car"})
-    rows = closed_loop(strategy, l, start, make_curve(curve, params), duration)
+    wheelbase = 0.1
+    strategy = make_strategy("dynamic_feedback_linearization", wheelbase, {"form": "car"})
+    rows = closed_loop(strategy, wheelbase, start, make_curve(curve, params), duration)
     d = rows[-1][2].diagnostics
     assert math.hypot(d["ex"], d["ey"]) < 1e-3 and abs(d["etheta"]) < 1e-2 and abs(d["ephi"]) < 1e-2
     t_conv = max(t for t, _, o in rows if math.hypot(o.diagnostics["ex"], o.diagnostics["ey"]) >= 0.01)
@@ -72,8 +73,8 @@ def test_car_form_converges(curve, params, start, duration):
 
 
 def test_car_form_backward_and_decoupling():
-    l = 0.1
-    rows = closed_loop(make_strategy("dynamic_feedback_linearization", l, {"form": "car"}), l,
+    wheelbase = 0.1
+    rows = closed_loop(make_strategy("dynamic_feedback_linearization", wheelbase, {"form": "car"}), wheelbase,
                        (0.0, -0.5, math.pi, 0.0), make_curve("circle", None, "backward"), 6.0)
     assert max(abs(o.diagnostics["ex"]) for _, _, o in rows) < 1e-3  # x channel starts matched: decoupled
     assert rows[-1][2].drive_velocity == pytest.approx(-1.0, abs=1e-3)

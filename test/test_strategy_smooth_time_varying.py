@@ -45,7 +45,8 @@ def test_law_73_and_heat_functions():
     assert (k1 + k2) * u1 * chi[1] + u2 == pytest.approx(-kw * abs(u1) * z4)
     t = 0.9
     z = s.skew_coordinates(*chi)
-    assert s.heat(t, *z) == pytest.approx(40 * math.sin(t) * z[0] + 20 * math.sin(2 * t) * z[1] + 20 * math.sin(3 * t) * z[2])
+    eta2 = 40 * math.sin(t) * z[0] + 20 * math.sin(2 * t) * z[1] + 20 * math.sin(3 * t) * z[2]
+    assert s.heat(t, *z) == pytest.approx(eta2)
     e1 = make_strategy(NAME, 1.0, {"heat": "eta1"})
     assert e1.heat(t, *z) == pytest.approx(sum(v * v for v in z) * math.sin(t))
     e3 = make_strategy(NAME, 1.0, {"heat": "eta3", "b": [2.0, 1.0, 0.5]})
