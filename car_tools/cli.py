@@ -16,7 +16,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "paper": ("car_tools.paper", "run every chapter simulation headless and write a reproduction report"),
     "list": ("car_tools.list_cmd", "list strategies (with gains) and scenarios"),
     "bench": ("car_tools.bench", "benchmark the lockstep loop, real-time mode and a bare rclpy ping-pong"),
-    "report": ("car_tools.report", "metrics and figures of a run, from its output folder or a bag"),
+    "report": ("car_tools.report_cmd", "metrics and figures of a run, from its output folder or a bag"),
     "play": ("car_bag.player", "replay a bag onto its topics"),
     "bag": ("car_bag.cli", "inspect, export or recover bags (info | export | recover)"),
 }

@@ -34,9 +34,9 @@ ROS_ROOTS = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "rcl_interfaces", "b
              "visualization_msgs", "tf2_msgs", "action_msgs", "unique_identifier_msgs"}
 #: Modules that are the ROS side by their job (prefix match on the dotted name).
 ROS_MODULES = ("car_common.ros", "car_sim.nodes", "car_control.nodes", "car_bag",
-               # the car subcommands that start ROS processes or talk to them
+               # the car subcommands that start ROS processes or talk to them, or read bags (rclpy's deserialization)
                "car_tools.cli", "car_tools.ros_run", "car_tools.run_cmd", "car_tools.processes", "car_tools.bench",
-               "car_tools.loop_bench")
+               "car_tools.loop_bench", "car_tools.report_cmd")
 
 
 def module_name(path: Path) -> str:

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from car_tools import cli
-from car_tools.report import COLUMNS, load_run, read_trajectory_csv, write_run_outputs, write_trajectory_csv
+from car_tools.report import COLUMNS, read_trajectory_csv, write_run_outputs, write_trajectory_csv
+from car_tools.report_cmd import load_run
 from car_tools.scenario import parse_scenario
 
 GOAL_SCENARIO = {"name": "park", "vehicle": {"wheelbase": 1.0}, "initial_state": [-1.0, 0.5, 0.2, 0.0],
