@@ -7,7 +7,8 @@ import math
 import pytest
 
 from car_tools import cli
-from car_tools.paper import PAPER_SCENARIOS, check_statements
+from car_tools.paper import PAPER_SCENARIOS
+from car_tools.paper_statements import check_statements
 
 
 def _tracking(t_conv, peak_y, max_v1, rel=(0.001, 0.001)):
