@@ -51,6 +51,7 @@ def writer_rates(bag: Path, repeats: int = 3) -> tuple[float, float, int]:
     """Best of ``repeats`` (alternating) msg/s of the raw mcap Writer and of BagWriter, writing
     the bag's stream messages to a real file."""
     from mcap.writer import Writer
+
     from car_bag import reader, schemas
     from car_bag.writer import BagWriter
 
