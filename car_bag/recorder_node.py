@@ -20,7 +20,7 @@ import sys
 import time
 from datetime import datetime
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
 
 import rclpy
 import rclpy.executors
@@ -34,7 +34,8 @@ from car_bag import qos as qos_yaml
 from car_bag import schemas
 from car_bag.writer import COMPRESSIONS, BagWriter, compression_type
 from car_common.ros.startup import create_node
-from car_common.ros.params import Param, declare, non_negative, one_of, positive
+from car_common.parameters import STR_LIST, Spec, help_lines
+from car_common.ros.params import ParameterUpdates, declare
 
 #: at most this many further messages are taken from a subscription in one callback
 DRAIN_LIMIT = 500
@@ -42,54 +43,40 @@ DRAIN_LIMIT = 500
 ALWAYS_EXCLUDED = ("/parameter_events",)
 
 
-def _int_at_least(minimum: int) -> Callable[[Any], bool]:
-    return lambda x: isinstance(x, int) and not isinstance(x, bool) and x >= minimum
-
-
-def _regex(x: Any) -> bool:
-    if not isinstance(x, str):
-        return False
+def _regex_problem(x: str) -> str:
+    """What is wrong with a regular expression ('' if nothing)."""
     try:
         re.compile(x)
-    except re.error:
-        return False
-    return True
-
-
-def _topic_list(x: Any) -> bool:
-    return x is None or (isinstance(x, list) and all(isinstance(t, str) and t.strip() for t in x))
+    except re.error as exc:
+        return str(exc)
+    return ""
 
 
 PARAMETERS = [
-    Param("output", "", "Bag folder to create; empty = ./rosbag2_<date>.",
-          "a folder that does not exist or is empty, in a writable place", lambda x: isinstance(x, str)),
-    Param("topics", None, "Topics to record (unset = every topic, or those of regex).",
-          "a non-empty list of topic names, e.g. [odom, /clock]", _topic_list),
-    Param("regex", "", "Also record the topics matching this regular expression.",
-          "a valid regular expression", _regex),
-    Param("exclude", "", "Do not record the topics matching this regular expression.",
-          "a valid regular expression", _regex),
-    Param("max_bag_size", 0, "Start a new file of the bag past this size, bytes; 0 = never.",
-          "an integer >= 0 (bytes)", _int_at_least(0)),
-    Param("max_bag_duration", 0.0, "Start a new file of the bag past this span of log time, s; 0 = never.",
-          ">= 0 s (finite)", non_negative),
-    Param("chunk_size", 1 << 20, "Write the chunk in progress when it holds this many bytes.",
-          "an integer >= 1024 (bytes)", _int_at_least(1024)),
-    Param("max_chunk_interval", 0.25, "Write the chunk in progress at the latest this long after its "
-          "first message, s (bounds what a SIGKILL loses).", "> 0 s (finite)", positive),
-    Param("compression", "none", "Chunk compression.", "one of " + ", ".join(COMPRESSIONS),
-          one_of(*COMPRESSIONS)),
-    Param("discovery_period", 0.1, "Look for new topics this often, s.", "> 0 s (finite)", positive),
-    Param("qos_depth", 10000, "History depth of each subscription, messages.", "an integer >= 1",
-          _int_at_least(1)),
+    Spec("output", "", "Bag folder to create: one that does not exist or is empty, in a writable place; "
+         "empty = ./rosbag2_<date>."),
+    Spec("topics", None, "Topics to record, e.g. [odom, /clock] (unset = every topic, or those of regex).",
+         type=STR_LIST, nonempty=True, optional=True),
+    Spec("regex", "", "Also record the topics matching this regular expression.", check=_regex_problem,
+         check_text="a valid regular expression"),
+    Spec("exclude", "", "Do not record the topics matching this regular expression.", check=_regex_problem,
+         check_text="a valid regular expression"),
+    Spec("max_bag_size", 0, "Start a new file of the bag past this size; 0 = never.", "bytes", minimum=0),
+    Spec("max_bag_duration", 0.0, "Start a new file of the bag past this span of log time; 0 = never.", "s",
+         minimum=0.0),
+    Spec("chunk_size", 1 << 20, "Write the chunk in progress when it holds this many bytes.", "bytes",
+         minimum=1024),
+    Spec("max_chunk_interval", 0.25, "Write the chunk in progress at the latest this long after its first "
+         "message (bounds what a SIGKILL loses).", "s", minimum=0.0, exclusive_minimum=True),
+    Spec("compression", "none", "Chunk compression.", choices=tuple(COMPRESSIONS)),
+    Spec("discovery_period", 0.1, "Look for new topics this often.", "s", minimum=0.0, exclusive_minimum=True),
+    Spec("qos_depth", 10000, "History depth of each subscription.", "messages", minimum=1),
 ]
 
 
 def help_text() -> str:
-    lines = [__doc__, "Parameters (--ros-args -p name:=value):"]
-    lines += [f"  {p.name:20s} default {p.default!r:12s} {p.description} Valid: {p.valid}."
-              for p in PARAMETERS]
-    lines.append(f"  {'use_sim_time':20s} default {False!r:12s} Log times from /clock.")
+    lines = [__doc__, "Parameters (--ros-args -p name:=value):", *help_lines(PARAMETERS, 20)]
+    lines.append(f"  {'use_sim_time':20s} default {False!r}: Log times from /clock.")
     return "\n".join(lines)
 
 
@@ -131,6 +118,7 @@ class RecorderNode(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         p = declare(self, PARAMETERS)
+        self.parameters = ParameterUpdates(self, PARAMETERS, p)   # every one read-only: refusals
         self.topics = self._topic_names(p["topics"])
         self.regex = re.compile(p["regex"]) if p["regex"] else None
         self.exclude = re.compile(p["exclude"]) if p["exclude"] else None

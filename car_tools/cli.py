@@ -15,6 +15,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("car_tools.run_cmd", "run a scenario end to end (ROS processes by default, or --headless)"),
     "paper": ("car_tools.paper", "run every chapter simulation headless and write a reproduction report"),
     "list": ("car_tools.list_cmd", "list strategies (with gains) and scenarios"),
+    "params": ("car_tools.params_cmd", "print, check (--check) or regenerate (--write) config/strategies/ "
+               "from the gain declarations"),
     "bench": ("car_tools.bench", "benchmark the lockstep loop, real-time mode and a bare rclpy ping-pong"),
     "report": ("car_tools.report", "metrics and figures of a run, from its output folder or a bag"),
     "play": ("car_bag.player", "replay a bag onto its topics"),

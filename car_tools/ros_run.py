@@ -77,7 +77,7 @@ def planner_args(s: Scenario) -> list[str]:
 def controller_args(s: Scenario, mode: str, reference_timeout: float = 20.0) -> list[str]:
     """The controller's parameters for ``s``. ``reference_timeout`` (wall s) is how long the first
     state may wait for the latched reference: generous, so a loaded machine cannot change the run."""
-    from car_control.nodes.controller_node import controller_arguments
+    from car_control.nodes.controller_params import controller_arguments
 
     return controller_arguments(s.strategy.name, dict(s.strategy.gains), wheelbase=s.vehicle.wheelbase, mode=mode,
                                 control_period=s.control_period, reference_timeout=reference_timeout)

@@ -15,7 +15,6 @@ from pathlib import Path as FsPath
 
 import pytest
 import rclpy
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
@@ -24,7 +23,8 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from car_control.nodes.controller_node import LATCHED, STATE_QOS, controller_arguments, gain_default, strategy_params_yaml
+from car_control.nodes.controller_node import LATCHED, STATE_QOS
+from car_control.nodes.controller_params import controller_arguments, gain_default
 from car_control.reference_builder import build_reference
 from car_control.reference_messages import goal_to_msg, trajectory_to_msg
 from car_control.reference_types import Goal
@@ -385,14 +385,6 @@ def test_every_strategy_params_file_loads(client, processes):
             got = values[f"{n}.{f.name}"]
             assert (list(got) if isinstance(expected, list) else got) == expected, (n, f.name)
     processes.check_alive()
-
-
-def test_params_files_hold_the_chapter_defaults():
-    for name in BUILTIN_STRATEGIES:
-        path = ROOT / "config" / "strategies" / f"{name}.yaml"
-        assert path.read_text() == strategy_params_yaml(name), f"{path} is out of date with the Gains defaults"
-        data = yaml.safe_load(path.read_text())["controller"]["ros__parameters"]
-        assert data["strategy"] == name
 
 
 def test_bad_strategy_at_start_up_exits_with_known_names(processes, tmp_path):

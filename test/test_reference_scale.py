@@ -13,7 +13,8 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from car_control.nodes.controller_node import LATCHED, STATE_QOS, controller_arguments
+from car_control.nodes.controller_node import LATCHED, STATE_QOS
+from car_control.nodes.controller_params import controller_arguments
 from car_control.nodes.planner_node import planner_arguments
 from car_control.reference_builder import build_reference
 from car_control.reference_messages import trajectory_to_msg

@@ -1,126 +1,111 @@
-"""Declaring validated ROS parameters from a small table (shared by the project's nodes).
+"""Declaring :class:`car_common.parameters.Spec` tables as ROS parameters, and changing them at run time.
 
-Each entry names the parameter, its default, a description with units, and a check returning
-the valid range as text when the value is refused. At start-up an invalid value raises
-``ValueError`` naming the parameter and its valid range; nodes log it and exit non-zero.
+- :func:`descriptor`: the ``ParameterDescriptor`` of a spec (description and valid range, from the
+  spec's fields; the range is checked by :func:`car_common.parameters.validate`, not by rclpy,
+  whose own check would refuse with a less helpful message and no way to accept an int for a float).
+- :func:`declare`: declare a table on a node; returns the values, validated. At start-up an
+  invalid value raises ``ValueError`` naming the parameter and its valid range; nodes log it and
+  exit with code 2.
+- :class:`ParameterUpdates`: the check/apply pair of ros2/demos' ``set_parameters_callback.py``,
+  written once: the on-set callback validates the new values and prepares what they change with
+  no side effect (refusing read-only parameters and invalid values with the reason); the post-set
+  callback, called only once rclpy has accepted them, applies them.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 
+from car_common.parameters import Spec, sentence, valid_text, validate
 
-@dataclass(frozen=True)
-class Param:
-    name: str
-    default: Any
-    description: str
-    valid: str = ""                               # the valid range, as text
-    check: Callable[[Any], bool] | None = None    # True when the value is acceptable
-    read_only: bool = True                        # changes at run time refused
+#: ``check(candidate, changed) -> prepared``: validate a candidate set of values (``changed``
+#: names those set) without side effects, raising ``ValueError`` with the reason to refuse it.
+Check = Callable[[dict[str, Any], set[str]], Any]
+#: ``apply(values, changed, prepared)``: put accepted values into effect.
+Apply = Callable[[dict[str, Any], set[str], Any], None]
 
 
-def positive(x: Any) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x) and x > 0
+def descriptor(spec: Spec) -> ParameterDescriptor:
+    """The descriptor of ``spec``: its description and valid range (``ros2 param describe``)."""
+    valid = valid_text(spec)
+    return ParameterDescriptor(description=f"{sentence(spec)} Valid: {valid}.", additional_constraints=valid,
+                               read_only=False, dynamic_typing=True)
 
 
-def non_negative(x: Any) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x) and x >= 0
+def plain(value: Any) -> Any:
+    """A parameter value as plain Python (arrays -> lists)."""
+    if isinstance(value, (str, bytes, bool, int, float)) or value is None:
+        return value
+    try:
+        return list(value)
+    except TypeError:
+        return value
 
 
-def one_of(*choices: str) -> Callable[[Any], bool]:
-    return lambda x: x in choices
+def declare(node, specs: Sequence[Spec]) -> dict[str, Any]:
+    """Declare every parameter of ``specs`` on ``node``; returns the values, validated
+    (``ValueError`` naming the first invalid one and its valid range)."""
+    for s in specs:
+        node.declare_parameter(s.name, s.default, descriptor(s))
+    return {s.name: validate(s, plain(node.get_parameter(s.name).value)) for s in specs}
 
 
-def finite_list(n: int) -> Callable[[Any], bool]:
-    return lambda x: len(x) == n and all(isinstance(v, (int, float)) and math.isfinite(v) for v in x)
+class ParameterUpdates:
+    """Run-time parameter changes of a node: on-set checks, post-set applies.
 
+    Parameters not in ``specs`` (``use_sim_time``, ...) are left to rclpy. A change to a read-only
+    spec is refused (``parameter 'mode' can only be set at start-up``), an invalid value is refused
+    with :func:`~car_common.parameters.validate`'s message, then ``check`` sees the whole candidate
+    set of values (cross-parameter rules; it returns what ``apply`` needs, e.g. a new strategy);
+    once rclpy has set the parameters, ``apply`` is called with them. ``values`` holds the values
+    in effect.
+    """
 
-def descriptor(p: Param) -> ParameterDescriptor:
-    # The valid range is stated in the description and checked by check_value (rclpy's own range
-    # check would refuse with a less helpful message and no way to accept an int for a float).
-    text = p.description + (f" Valid: {p.valid}." if p.valid else "")
-    return ParameterDescriptor(description=text, read_only=False, dynamic_typing=True)
+    def __init__(self, node, specs: Sequence[Spec], values: dict[str, Any], check: Check | None = None,
+                 apply: Apply | None = None) -> None:
+        self.by_name = {s.name: s for s in specs}
+        self.values = dict(values)
+        self._check, self._apply = check, apply
+        self._pending: tuple[dict[str, Any], set[str], Any] | None = None
+        node.add_on_set_parameters_callback(self.on_set)
+        node.add_post_set_parameters_callback(self.post_set)
 
-
-def coerce(p: Param, value: Any) -> Any:
-    """Accept an integer where a float is expected (``-p wheelbase:=1``) and lists of ints."""
-    if isinstance(p.default, float) and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(p.default, list) and isinstance(value, (list, tuple)) and p.default and \
-            isinstance(p.default[0], float):
-        return [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
-    return value
-
-
-def check_value(p: Param, value: Any) -> str:
-    """'' when ``value`` is valid for ``p``, else the refusal message."""
-    if p.check is not None and not p.check(value):
-        return f"parameter '{p.name}' must be {p.valid}, got {value!r}"
-    return ""
-
-
-def declare(node, table: Sequence[Param]) -> dict[str, Any]:
-    """Declare every parameter of ``table`` on ``node``; returns the values, validated."""
-    values: dict[str, Any] = {}
-    for p in table:
-        node.declare_parameter(p.name, p.default, descriptor(p))
-        value = node.get_parameter(p.name).value
-        value = coerce(p, value)
-        problem = check_value(p, value)
-        if problem:
-            raise ValueError(problem)
-        values[p.name] = value
-    return values
-
-
-def refuse_read_only(table: Sequence[Param]) -> Callable:
-    """An on-set-parameters callback refusing invalid values and changes to read-only ones."""
-    by_name = {p.name: p for p in table}
-
-    def callback(params) -> SetParametersResult:
+    def candidate(self, params) -> tuple[dict[str, Any], set[str]]:
+        """The values with ``params`` set, and the names changed; ValueError to refuse them."""
+        values = dict(self.values)
+        changed: set[str] = set()
         for param in params:
-            p = by_name.get(param.name)
-            if p is None:
+            s = self.by_name.get(param.name)
+            if s is None:
                 continue
-            if p.read_only:
-                return SetParametersResult(successful=False,
-                                           reason=f"parameter '{p.name}' can only be set at start-up")
-            problem = check_value(p, coerce(p, param.value))
-            if problem:
-                return SetParametersResult(successful=False, reason=problem)
+            if s.read_only:
+                raise ValueError(f"parameter '{s.name}' can only be set at start-up")
+            values[s.name] = validate(s, plain(param.value))
+            changed.add(s.name)
+        return values, changed
+
+    def on_set(self, params) -> SetParametersResult:
+        """Validate only (no side effect): rclpy may still refuse the change after this."""
+        self._pending = None
+        try:
+            values, changed = self.candidate(params)
+            if not changed:
+                return SetParametersResult(successful=True)
+            prepared = self._check(values, changed) if self._check is not None else None
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        except Exception as exc:  # noqa: BLE001 - never crash in a callback
+            return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
+        self._pending = (values, changed, prepared)
         return SetParametersResult(successful=True)
 
-    return callback
-
-
-_BOUND_DOCS = {
-    "max_speed": "Input guard: largest |v1| (drive velocity) of a command, m/s.",
-    "max_steering_rate": "Input guard: largest |v2| (steering rate) of a command, rad/s.",
-    "max_steering_angle": "Input guard: largest |phi| (steering angle) of a state or set-point, rad.",
-    "workspace": "Input guard: largest |x|, |y| of a state, pose or reference point, m.",
-}
-
-
-def bound_params(read_only: bool = True) -> list[Param]:
-    """The input guard's physical bounds (:class:`car_common.bounds.Bounds`) as node parameters of
-    the same names, defaults and valid ranges."""
-    import dataclasses
-
-    from car_common.bounds import BOUND_RANGES, DEFAULT_BOUNDS, bound_ok
-
-    return [Param(f.name, float(getattr(DEFAULT_BOUNDS, f.name)), _BOUND_DOCS[f.name], BOUND_RANGES[f.name][0],
-                  (lambda name: lambda x: bound_ok(name, x))(f.name), read_only=read_only)
-            for f in dataclasses.fields(DEFAULT_BOUNDS)]
-
-
-def bounds_from(values: dict[str, Any]) -> Any:
-    """The :class:`car_common.bounds.Bounds` of validated parameter values."""
-    import dataclasses
-
-    from car_common.bounds import Bounds
-
-    return Bounds(**{f.name: float(values[f.name]) for f in dataclasses.fields(Bounds)})
+    def post_set(self, params) -> None:
+        """The change was accepted: put it into effect."""
+        if self._pending is None:
+            return
+        values, changed, prepared = self._pending
+        self._pending = None
+        self.values = values
+        if self._apply is not None:
+            self._apply(values, changed, prepared)

@@ -109,18 +109,16 @@ convergence then takes over. Nothing is replayed from sim time 0.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import sys
 import time
 from collections import Counter
-from typing import Any, Mapping
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -129,21 +127,19 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_common.bounds import WORKSPACE_BOUND, Bounds, pose_problem, reference_points_problem, state_problem
-from car_control import strategies as registry
 from car_control.reference_messages import (SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path, msg_to_trajectory,
                                             spec_to_trajectory)
 from car_control.reference_types import ReferenceKind
-from car_control.strategies.base import Strategy, describe_range, validate_gains
 from car_common.ros.startup import create_node, freeze_heap
 from car_common.frames import quaternion_to_yaw
-from car_common.ros.params import Param, bound_params, bounds_from, check_value, coerce, one_of, positive
+from car_common.parameters import bounds_from
+from car_common.ros.params import ParameterUpdates, declare
+from car_control.nodes.controller_params import (LOCKSTEP, REBUILDING, change_summary, controller_specs,
+                                                 describe_parameters, discover_strategies, gain_owners, make_strategy)
 from car_common.ros.qos import LATCHED, STATE_QOS, STREAM_QOS
 from car_common.ros.messages import DRIVE, STEERING, state_from_fields
 from car_common.ros.state_wire import JointStateEncoder, JointStateFields, OdomPose, decode_joint_state, decode_odom
 
-LOCKSTEP, REALTIME = "lockstep", "realtime"
-MODES = (LOCKSTEP, REALTIME)
-DEFAULT_STRATEGY = "approximate_linearization"
 PAIR_BUFFER = 16            # unmatched odom / joint_states kept, per topic
 REALTIME_PAIR_BUFFER = 100  # realtime: a whole queue (STATE_QOS depth), so a backlog drained one topic
                             # after the other still pairs
@@ -155,174 +151,17 @@ HOUSEKEEPING_PERIOD = 0.05  # s of wall time (expiry of a held lockstep state)
 REFERENCE_TOPICS = {ReferenceKind.TRAJECTORY: "reference_trajectory", ReferenceKind.PATH: "reference_path",
                     ReferenceKind.GOAL: "goal_pose"}
 
-PARAMETERS = [
-    Param("strategy", DEFAULT_STRATEGY, "Control law, by registry name.", "a registered strategy",
-          None, read_only=False),
-    Param("wheelbase", 1.0, "Wheelbase l of the car, m.", "finite, > 0 m", positive, read_only=False),
-    Param("mode", LOCKSTEP, "lockstep: answer every state; realtime: a timer at the control rate.",
-          "one of " + ", ".join(MODES), one_of(*MODES), read_only=True),
-    Param("control_period", 0.001, "Realtime command period (node clock), s.", "in [1e-5, 1] s",
-          lambda x: isinstance(x, float) and 1e-5 <= x <= 1.0, read_only=True),
-    Param("reference_timeout", 1.0, "Missing reference: lockstep wait (wall s); trajectory stale after its end + this (sim s).",
-          "finite, > 0 s", positive, read_only=False),
-    Param("state_timeout", 0.5, "Realtime: a state older than this (node clock) is stale, s.", "finite, > 0 s",
-          positive, read_only=False),
-    *bound_params(read_only=True),
-]
-
-
-# --------------------------------------------------------------------------- registry & gains
-def discover_strategies() -> tuple[dict[str, type[Strategy]], dict[str, str]]:
-    """``(available, unavailable)``: classes by name, and the import error of those that failed."""
-    available: dict[str, type[Strategy]] = {}
-    unavailable: dict[str, str] = {}
-    for name in registry.strategy_names():
-        try:
-            available[name] = registry.strategy_class(name)
-        except Exception as exc:  # noqa: BLE001 - one broken module must not stop the others
-            unavailable[name] = f"{type(exc).__name__}: {exc}"
-    return available, unavailable
-
-
-def gain_default(f: dataclasses.Field) -> Any:
-    """The ROS parameter value of a gain's default (float, int, str or list of floats)."""
-    meta = f.metadata
-    if meta.get("kind") == "choice":
-        return str(f.default)
-    if isinstance(f.default, tuple):
-        return [float(v) for v in f.default]
-    if meta.get("integer"):
-        return int(f.default)
-    return float(f.default)
-
-
-def gain_descriptor(strategy: str, f: dataclasses.Field) -> ParameterDescriptor:
-    meta = f.metadata
-    valid = describe_range(meta) if meta else "any"
-    doc = meta.get("doc", "") if meta else ""
-    return ParameterDescriptor(description=f"{strategy}: {doc}. Valid: {valid}.", additional_constraints=valid,
-                               dynamic_typing=True)
-
-
-def ros_value(value: Any) -> Any:
-    """A parameter value as plain Python (arrays -> lists)."""
-    if isinstance(value, (str, bytes, bool, int, float)) or value is None:
-        return value
-    try:
-        return list(value)
-    except TypeError:
-        return value
-
-
-def check_strategy_name(name: Any, available: Mapping[str, Any], unavailable: Mapping[str, str]) -> None:
-    if name in available:
-        return
-    if name in unavailable:
-        raise ValueError(f"parameter 'strategy': {name!r} is unavailable ({unavailable[name]}); "
-                         f"available strategies: {', '.join(available) or '(none)'}")
-    raise ValueError(f"parameter 'strategy': unknown strategy {name!r}; known strategies: "
-                     f"{', '.join(available) or '(none)'}")
-
-
-def strategy_params_yaml(name: str, node_name: str = "controller") -> str:
-    """The text of ``config/strategies/<name>.yaml``: the strategy and its default gains."""
-    cls = registry.strategy_class(name)
-    lines = [f"# Strategy {name}: the chapter's default gains ({cls.__module__}).",
-             f"# Use: controller --ros-args --params-file config/strategies/{name}.yaml",
-             f"{node_name}:", "  ros__parameters:", f"    strategy: {name}"]
-    for f in dataclasses.fields(cls.Gains):
-        value = gain_default(f)
-        doc = f.metadata.get("doc", "")
-        lines.append(f"    {name}.{f.name}: {json.dumps(value)}  # {doc}; {describe_range(f.metadata)}")
-    return "\n".join(lines) + "\n"
-
-
-def write_strategy_params_files(directory: str | None = None) -> list[str]:
-    """(Re)write ``config/strategies/<name>.yaml`` for every registered strategy; returns the paths.
-
-    ``python -c "from car_control.nodes.controller_node import write_strategy_params_files as w; w()"``
-    """
-    from pathlib import Path
-
-    folder = Path(directory) if directory else Path(__file__).resolve().parent.parent / "config" / "strategies"
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name in registry.strategy_names():
-        path = folder / f"{name}.yaml"
-        path.write_text(strategy_params_yaml(name), encoding="utf-8")
-        paths.append(str(path))
-    return paths
-
-
-def describe_parameters() -> str:
-    """Every parameter of the node with its default and valid range (for ``--help``)."""
-    lines = ["Parameters (--ros-args -p name:=value):"]
-    for p in PARAMETERS:
-        lines.append(f"  {p.name:40s} default {p.default!r}: {p.description} Valid: {p.valid}.")
-    available, unavailable = discover_strategies()
-    for name, cls in available.items():
-        try:
-            kind = ReferenceKind(cls(1.0).reference_kind).value + " reference with the default gains"
-        except Exception as exc:  # noqa: BLE001
-            kind = f"cannot build: {exc}"
-        lines.append(f"  strategy {name} ({kind}):")
-        for f in dataclasses.fields(cls.Gains):
-            lines.append(f"    {name + '.' + f.name:38s} default {gain_default(f)!r}: {f.metadata.get('doc', '')}. "
-                         f"Valid: {describe_range(f.metadata)}.")
-    for name, reason in unavailable.items():
-        lines.append(f"  strategy {name}: unavailable ({reason})")
-    return "\n".join(lines)
-
-
-def _yaml_scalar(value: Any) -> str:
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(repr(float(v)) for v in value) + "]"
-    if isinstance(value, int):
-        return str(value)
-    return repr(float(value))
-
-
-def controller_arguments(strategy: str, gains: Mapping[str, Any] | None = None, wheelbase: float = 1.0,
-                         mode: str = LOCKSTEP, control_period: float = 0.001, reference_timeout: float = 1.0,
-                         use_sim_time: bool = True) -> list[str]:
-    """The ``--ros-args`` list (``-p name:=value`` pairs) starting the controller with these values."""
-    args = ["-p", f"strategy:={strategy}", "-p", f"wheelbase:={float(wheelbase)!r}", "-p", f"mode:={mode}",
-            "-p", f"control_period:={float(control_period)!r}",
-            "-p", f"reference_timeout:={float(reference_timeout)!r}",
-            "-p", f"use_sim_time:={'true' if use_sim_time else 'false'}"]
-    for g, value in (gains or {}).items():
-        args += ["-p", f"{strategy}.{g}:={_yaml_scalar(value)}"]
-    return args
-
-
 # --------------------------------------------------------------------------- the node
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("controller")
         self.available, self.unavailable = discover_strategies()
-        self.by_name = {p.name: p for p in PARAMETERS}
-        from car_common.ros.params import descriptor  # the shared descriptor format
-
-        for p in PARAMETERS:
-            self.declare_parameter(p.name, p.default, descriptor(p))
-        self.values = {p.name: coerce(p, self.get_parameter(p.name).value) for p in PARAMETERS}
-        self.gain_owner: dict[str, tuple[str, str]] = {}
-        self.gain_values: dict[str, dict[str, Any]] = {}
-        for name, cls in self.available.items():
-            self.gain_values[name] = {}
-            for f in dataclasses.fields(cls.Gains):
-                full = f"{name}.{f.name}"
-                self.declare_parameter(full, gain_default(f), gain_descriptor(name, f))
-                self.gain_owner[full] = (name, f.name)
-                self.gain_values[name][f.name] = ros_value(self.get_parameter(full).value)
-        self._check(self.values, self.gain_values, self.gain_values.keys())
+        specs = controller_specs(self.available, self.unavailable)
+        self.gain_owner = gain_owners(specs)   # "<strategy>.<gain>" -> strategy
+        self.values = declare(self, specs)     # ValueError (refused at start-up) names the parameter
         self.bounds = bounds_from(self.values)
         self.mode = self.values["mode"]
-        self.strategy = self._make(self.values, self.gain_values)
+        self.strategy = make_strategy(self.values)
         self.kind = ReferenceKind(self.strategy.reference_kind)
 
         # Hot-path state.
@@ -351,7 +190,6 @@ class ControllerNode(Node):
         self.zero_now = ""    # why the latest answer was a zero command; "" when it came from the law
         self.last_error = ""
         self.last_switch = f"started with {self.strategy.name}"
-        self._pending: tuple | None = None
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.cmd_pub = self.create_publisher(JointState, "drive_cmd", STREAM_QOS)
@@ -368,8 +206,8 @@ class ControllerNode(Node):
         self.create_subscription(Path, REFERENCE_TOPICS[ReferenceKind.PATH], self._on_path, LATCHED)
         self.create_subscription(PoseStamped, REFERENCE_TOPICS[ReferenceKind.GOAL], self._on_goal, LATCHED)
         self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initial_pose, 10)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        self.parameters = ParameterUpdates(self, specs, self.values, self._check_parameters,
+                                           self._apply_parameters)
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=self._wall)
         if self.mode == LOCKSTEP:
             self.create_timer(HOUSEKEEPING_PERIOD, self._housekeeping, clock=self._wall)
@@ -381,58 +219,17 @@ class ControllerNode(Node):
                 f"{k}: {v}" for k, v in self.unavailable.items()))
 
     # -- parameters -----------------------------------------------------------------------------
-    def _check(self, values: Mapping[str, Any], gains: Mapping[str, Mapping[str, Any]], strategies) -> None:
-        for p in PARAMETERS:
-            if p.name == "strategy":
-                check_strategy_name(values["strategy"], self.available, self.unavailable)
-                continue
-            problem = check_value(p, values[p.name])
-            if problem:
-                raise ValueError(problem)
-        for name in strategies:
-            validate_gains(name, self.available[name].Gains, gains[name])
+    def _check_parameters(self, values: dict[str, Any], changed: set[str]) -> tuple[Any, str]:
+        """On-set (no side effect): ``(new strategy or None, what changed)``. Setting ``strategy``,
+        ``wheelbase`` or a gain of the active strategy builds a new strategy (ValueError refuses)."""
+        own, touched, what = change_summary(changed, self.gain_owner)
+        rebuild = bool(own & REBUILDING) or values["strategy"] in touched
+        return (make_strategy(values) if rebuild else None), what
 
-    def _make(self, values: Mapping[str, Any], gains: Mapping[str, Mapping[str, Any]]) -> Strategy:
-        name = values["strategy"]
-        return registry.make_strategy(name, values["wheelbase"], gains[name])
-
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        try:
-            values = dict(self.values)
-            gains = {k: dict(v) for k, v in self.gain_values.items()}
-            changed: set[str] = set()
-            touched: set[str] = set()
-            for param in params:
-                if param.name in self.by_name:
-                    p = self.by_name[param.name]
-                    if p.read_only:
-                        return SetParametersResult(successful=False,
-                                                   reason=f"parameter '{p.name}' can only be set at start-up")
-                    values[p.name] = coerce(p, ros_value(param.value))
-                    changed.add(p.name)
-                elif param.name in self.gain_owner:
-                    strategy, g = self.gain_owner[param.name]
-                    gains[strategy][g] = ros_value(param.value)
-                    touched.add(strategy)
-            if not changed and not touched:
-                return SetParametersResult(successful=True)
-            self._check(values, gains, touched)
-            rebuild = bool(changed & {"strategy", "wheelbase"}) or values["strategy"] in touched
-            new = self._make(values, gains) if rebuild else None
-            what = ", ".join(sorted(changed | {f"{s}.*" for s in touched}))
-            self._pending = (values, gains, new, what)
-            return SetParametersResult(successful=True)
-        except ValueError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        except Exception as exc:  # noqa: BLE001 - never crash in a callback
-            return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
-
-    def _after_set_parameters(self, params) -> None:
-        if self._pending is None:
-            return
-        values, gains, new, what = self._pending
-        self._pending = None
-        self.values, self.gain_values = values, gains
+    def _apply_parameters(self, values: dict[str, Any], changed: set[str], prepared: tuple[Any, str]) -> None:
+        """Post-set: the accepted values take effect; a new strategy replaces the old one."""
+        new, what = prepared
+        self.values = values
         if new is not None:
             old = self.strategy.name
             # A re-published state already answered keeps its cached command; the next new state is

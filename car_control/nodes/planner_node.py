@@ -83,7 +83,7 @@ from car_control.reference_messages import (HEAD_SAMPLES, SPEC_TOPIC, goal_to_ms
                                             trajectory_to_msg)
 from car_common.ros.qos import LATCHED
 from car_common.ros.startup import create_node
-from car_common.ros.params import Param, check_value, coerce, finite_list, one_of, positive
+from car_common.ros.legacy_params import Param, check_value, coerce, finite_list, one_of, positive
 
 KINDS = reference_builder.KINDS
 DIRECTIONS = reference_builder.DIRECTIONS
@@ -235,7 +235,7 @@ class PlannerNode(Node):
         self.table = parameter_table()
         self.by_name = {p.name: p for p in self.table}
         descriptors = {}
-        from car_common.ros.params import descriptor  # the shared descriptor format
+        from car_common.ros.legacy_params import descriptor  # the shared descriptor format
 
         for p in self.table:
             descriptors[p.name] = descriptor(p)

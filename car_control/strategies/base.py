@@ -3,8 +3,9 @@
 A strategy is a small object: which reference it needs (``reference_kind``), ``reset()``, and
 ``command(t, state, reference)`` returning the chapter's inputs v1 (m/s) and v2 (rad/s) plus
 diagnostics. Gains are declared as a dataclass whose field defaults are the chapter's values;
-:func:`gain` and :func:`choice` attach the documentation and the valid range used to validate them
-(and, in the controller node, to declare ROS parameters ``<strategy>.<gain>``).
+:func:`gain` and :func:`choice` attach a :class:`car_common.parameters.Spec` (documentation and
+valid range) from which they are validated and, in the controller node, declared as ROS parameters
+``<strategy>.<gain>`` (and written to ``config/strategies/`` by ``car params --write``).
 
 Callers should use :meth:`Strategy.safe_command` (the controller node and the headless runner both
 do, so they stay bit-equal). It is the input guard of every law (design.md, "Time and stepping"),
@@ -26,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Mapping, Sequence
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds, saturate_command, state_problem
+from car_common.parameters import FLOAT, FLOAT_LIST, INT, STR, Spec, renamed, valid_text, validate
 from car_control.reference_types import ReferenceKind
 
 State = tuple[float, float, float, float]  # x (m), y (m), theta (rad), phi (rad)
@@ -33,53 +35,46 @@ State = tuple[float, float, float, float]  # x (m), y (m), theta (rad), phi (rad
 
 def gain(default: float | Sequence[float], doc: str, *, minimum: float = -math.inf,
          maximum: float = math.inf, exclusive_minimum: bool = False, nonzero: bool = False,
-         length: int | None = None, integer: bool = False) -> Any:
-    """Declare a numeric gain (a scalar, or a list when ``default`` is a list) with its valid range."""
-    meta = {"doc": doc, "minimum": minimum, "maximum": maximum, "exclusive_minimum": exclusive_minimum,
-            "nonzero": nonzero, "length": length, "integer": integer, "kind": "number"}
+         length: int | None = None, integer: bool = False, unit: str = "") -> Any:
+    """Declare a numeric gain (a scalar, or a list when ``default`` is a list) with its valid range:
+    a dataclass field whose metadata holds the gain's :class:`car_common.parameters.Spec`."""
     if isinstance(default, (list, tuple)):
-        value = tuple(float(v) for v in default)
-        return field(default=value, metadata=meta)
-    return field(default=default, metadata=meta)
+        value: Any = tuple(float(v) for v in default)
+        kind, declared = FLOAT_LIST, [float(v) for v in default]
+    else:
+        value, kind = default, (INT if integer else FLOAT)
+        declared = int(default) if integer else float(default)
+    spec = Spec("", declared, doc, unit=unit, type=kind, minimum=minimum,
+                maximum=maximum, exclusive_minimum=exclusive_minimum, nonzero=nonzero, length=length,
+                read_only=False)
+    return field(default=value, metadata={"spec": spec, "doc": doc})
 
 
 def choice(default: str, choices: Sequence[str], doc: str) -> Any:
     """Declare an option that takes one of ``choices``."""
-    return field(default=default, metadata={"doc": doc, "choices": tuple(choices), "kind": "choice"})
+    spec = Spec("", default, doc, type=STR, choices=tuple(choices), read_only=False)
+    return field(default=default, metadata={"spec": spec, "doc": doc})
+
+
+def gain_spec(f: dataclasses.Field, prefix: str = "") -> Spec:
+    """The :class:`~car_common.parameters.Spec` of gain field ``f``, named ``<prefix>.<gain>``
+    (a field declared without :func:`gain` gets one from its default, with no range)."""
+    name = f"{prefix}.{f.name}" if prefix else f.name
+    spec = f.metadata.get("spec")
+    if spec is None:
+        default = list(f.default) if isinstance(f.default, tuple) else f.default
+        return Spec(name, default, "", read_only=False)
+    return renamed(spec, name)
+
+
+def gain_specs(gains_type: type, prefix: str = "") -> list[Spec]:
+    """The specs of every gain of a ``Gains`` dataclass, named ``<prefix>.<gain>``."""
+    return [gain_spec(f, prefix) for f in dataclasses.fields(gains_type)]
 
 
 def describe_range(meta: Mapping[str, Any]) -> str:
-    """Human-readable valid range of a gain, for error messages and parameter descriptors."""
-    if meta["kind"] == "choice":
-        return "one of " + ", ".join(meta["choices"])
-    lo, hi = meta["minimum"], meta["maximum"]
-    parts = []
-    if lo > -math.inf:
-        parts.append(("> " if meta["exclusive_minimum"] else ">= ") + f"{lo:g}")
-    if hi < math.inf:
-        parts.append(f"<= {hi:g}")
-    if meta["nonzero"]:
-        parts.append("nonzero")
-    if meta["integer"]:
-        parts.append("an integer")
-    text = "finite" + ("" if not parts else ", " + ", ".join(parts))
-    if meta.get("length"):
-        text = f"a list of {meta['length']} numbers, each " + text
-    return text
-
-
-def _check_number(name: str, value: Any, meta: Mapping[str, Any]) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number ({describe_range(meta)}), got {value!r}") from None
-    ok = math.isfinite(number)
-    ok = ok and (number > meta["minimum"] if meta["exclusive_minimum"] else number >= meta["minimum"])
-    ok = ok and number <= meta["maximum"] and not (meta["nonzero"] and number == 0.0)
-    ok = ok and not (meta["integer"] and number != int(number))
-    if not ok:
-        raise ValueError(f"{name} must be {describe_range(meta)}, got {value!r}")
-    return number
+    """The valid range of a gain (from the metadata of its field), as text."""
+    return valid_text(meta["spec"])
 
 
 def validate_gains(prefix: str, gains_type: type, values: Mapping[str, Any] | None) -> Any:
@@ -95,22 +90,9 @@ def validate_gains(prefix: str, gains_type: type, values: Mapping[str, Any] | No
                          f"known: {', '.join(sorted(fields)) or '(none)'}")
     out: dict[str, Any] = {}
     for name, f in fields.items():
-        value = values.get(name, f.default)
-        meta = f.metadata
-        full = f"{prefix}.{name}"
-        if meta.get("kind") == "choice":
-            if value not in meta["choices"]:
-                raise ValueError(f"{full} must be {describe_range(meta)}, got {value!r}")
-            out[name] = value
-        elif isinstance(f.default, tuple):
-            if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
-                raise ValueError(f"{full} must be {describe_range(meta)}, got {value!r}")
-            if meta.get("length") and len(value) != meta["length"]:
-                raise ValueError(f"{full} must be {describe_range(meta)}, got {len(value)} values")
-            out[name] = tuple(_check_number(full, v, meta) for v in value)
-        else:
-            number = _check_number(full, value, meta)
-            out[name] = int(number) if meta["integer"] else number
+        spec = gain_spec(f, prefix)
+        value = validate(spec, values.get(name, f.default), label=spec.name)
+        out[name] = tuple(value) if isinstance(value, list) else value
     return gains_type(**out)
 
 

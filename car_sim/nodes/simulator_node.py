@@ -57,8 +57,8 @@ from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_sim.models import MODELS
 from car_common.ros.startup import create_node, freeze_heap
 from car_common.bounds import pose_problem
-from car_common.ros.params import (Param, bound_params, bounds_from, declare, finite_list, non_negative, one_of, positive,
-                                 refuse_read_only)
+from car_common.parameters import Spec, bound_specs, bounds_from, help_lines
+from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.qos import STREAM_QOS
 from car_common.ros.messages import (NON_FINITE, REAR_WHEEL, STEERING, ns_to_time, parse_drive_fields,
                                   time_to_ns)
@@ -76,52 +76,46 @@ SERVICE_MAX_DELAY = 0.5
 OVERRUN_LOG_PERIOD = 1.0
 
 
-def _limit(x) -> bool:
-    return isinstance(x, (int, float)) and (x == 0 or (math.isfinite(x) and x > 0))
-
-
 PARAMETERS = [
-    Param("wheelbase", 1.0, "Distance l between rear and front axle, m.", "> 0 m", positive),
-    Param("initial_state", [0.0, 0.0, 0.0, 0.0], "Start [x m, y m, theta rad, phi rad] of the rear-axle midpoint.",
-          "4 finite numbers", finite_list(4)),
-    Param("model", "rear_drive", "Kinematic model.", "one of " + ", ".join(MODELS), one_of(*MODELS)),
-    Param("mode", LOCKSTEP, "Stepping: lockstep (deterministic) or realtime (wall clock).",
-          "one of " + ", ".join(MODES), one_of(*MODES)),
-    Param("control_period", 0.001, "Control period: one state published per period, s.", "in [1e-5, 1] s",
-          lambda x: isinstance(x, float) and 1e-5 <= x <= 1),
-    Param("substeps", 4, "RK4 integration substeps per control period.", "an integer in 1..1000",
-          lambda x: isinstance(x, int) and 1 <= x <= 1000),
-    Param("cmd_timeout", 0.5, "A command older than this (sim time) stops the car (realtime), s.", "> 0 s", positive),
-    Param("duration", 0.0, "Exit after this much sim time, s (0: run until stopped).", ">= 0 s", non_negative),
-    Param("real_time_factor", 1.0, "Realtime mode: sim seconds per wall second.", "in (0, 100]",
-          lambda x: isinstance(x, float) and 0 < x <= 100),
-    Param("republish_period", 0.2, "Lockstep: re-publish the state while waiting for a command, wall s.",
-          "> 0 s", positive),
-    Param("wait_for_subscribers", 0, "Before t=0, wait until odom, joint_states and /clock have this "
-          "many subscribers each, drive_cmd a publisher, and drive_cmd this many subscribers counting the "
-          "simulator itself (so a recorder is listening to the commands too).",
-          "an integer >= 0", lambda x: isinstance(x, int) and x >= 0),
-    Param("wheel_radius", 0.3, "Rear wheel radius, for joint_states, m.", "> 0 m", positive),
-    Param("profile", "ideal", "Actuator and sensing profile: ideal (the chapter) or realistic (all on).",
-          "ideal or realistic", one_of("ideal", "realistic")),
-    Param("steering_angle_limit", 0.0, "|phi| limit, rad (0: profile default, ideal = none).",
-          "0 or in (0, pi/2) rad", lambda x: _limit(x) and x < math.pi / 2),
-    Param("steering_rate_limit", 0.0, "|phi'| limit, rad/s (0: profile default).", ">= 0", _limit),
-    Param("speed_limit", 0.0, "|v1| limit, m/s (0: profile default).", ">= 0", _limit),
-    Param("steering_time_constant", -1.0, "First-order steering lag, s (-1: profile default, 0: none).",
-          "-1 or >= 0 s", lambda x: x == -1 or non_negative(x)),
-    Param("command_delay", -1.0, "Drive command transport delay, s (-1: profile default, 0: none).",
-          "-1 or >= 0 s", lambda x: x == -1 or non_negative(x)),
-    Param("position_noise_std", -1.0, "Odometry position noise std, m (-1: profile default).",
-          "-1 or >= 0", lambda x: x == -1 or non_negative(x)),
-    Param("heading_noise_std", -1.0, "Odometry heading noise std, rad (-1: profile default).",
-          "-1 or >= 0", lambda x: x == -1 or non_negative(x)),
-    Param("steering_noise_std", -1.0, "Steering angle noise std, rad (-1: profile default).",
-          "-1 or >= 0", lambda x: x == -1 or non_negative(x)),
-    Param("noise_seed", 1, "Seed of the odometry noise.", "an integer", lambda x: isinstance(x, int)),
-    Param("odom_frame", "odom", "Frame of the odometry pose.", "non-empty", lambda x: bool(x)),
-    Param("base_frame", "base_link", "Child frame of the odometry.", "non-empty", lambda x: bool(x)),
-    *bound_params(),
+    Spec("wheelbase", 1.0, "Distance l between rear and front axle.", "m", minimum=0.0, exclusive_minimum=True),
+    Spec("initial_state", [0.0, 0.0, 0.0, 0.0], "Start [x m, y m, theta rad, phi rad] of the rear-axle midpoint.",
+         length=4),
+    Spec("model", "rear_drive", "Kinematic model.", choices=tuple(MODELS)),
+    Spec("mode", LOCKSTEP, "Stepping: lockstep (deterministic) or realtime (wall clock).", choices=tuple(MODES)),
+    Spec("control_period", 0.001, "Control period: one state published per period.", "s", minimum=1e-5,
+         maximum=1.0),
+    Spec("substeps", 4, "RK4 integration substeps per control period.", minimum=1, maximum=1000),
+    Spec("cmd_timeout", 0.5, "A command older than this (sim time) stops the car (realtime).", "s", minimum=0.0,
+         exclusive_minimum=True),
+    Spec("duration", 0.0, "Exit after this much sim time (0: run until stopped).", "s", minimum=0.0),
+    Spec("real_time_factor", 1.0, "Realtime mode: sim seconds per wall second.", minimum=0.0,
+         exclusive_minimum=True, maximum=100.0),
+    Spec("republish_period", 0.2, "Lockstep: re-publish the state while waiting for a command, wall s.", "s",
+         minimum=0.0, exclusive_minimum=True),
+    Spec("wait_for_subscribers", 0, "Before t=0, wait until odom, joint_states and /clock have this many "
+         "subscribers each, drive_cmd a publisher, and drive_cmd this many subscribers counting the simulator "
+         "itself (so a recorder is listening to the commands too).", minimum=0),
+    Spec("wheel_radius", 0.3, "Rear wheel radius, for joint_states.", "m", minimum=0.0, exclusive_minimum=True),
+    Spec("profile", "ideal", "Actuator and sensing profile: ideal (the chapter) or realistic (all on).",
+         choices=("ideal", "realistic")),
+    Spec("steering_angle_limit", 0.0, "|phi| limit (0: profile default, ideal = none).", "rad", minimum=0.0,
+         exclusive_minimum=True, maximum=math.pi / 2, exclusive_maximum=True, also=(0.0,)),
+    Spec("steering_rate_limit", 0.0, "|phi'| limit (0: profile default).", "rad/s", minimum=0.0),
+    Spec("speed_limit", 0.0, "|v1| limit (0: profile default).", "m/s", minimum=0.0),
+    Spec("steering_time_constant", -1.0, "First-order steering lag (-1: profile default, 0: none).", "s",
+         minimum=0.0, also=(-1.0,)),
+    Spec("command_delay", -1.0, "Drive command transport delay (-1: profile default, 0: none).", "s", minimum=0.0,
+         also=(-1.0,)),
+    Spec("position_noise_std", -1.0, "Odometry position noise std (-1: profile default).", "m", minimum=0.0,
+         also=(-1.0,)),
+    Spec("heading_noise_std", -1.0, "Odometry heading noise std (-1: profile default).", "rad", minimum=0.0,
+         also=(-1.0,)),
+    Spec("steering_noise_std", -1.0, "Steering angle noise std (-1: profile default).", "rad", minimum=0.0,
+         also=(-1.0,)),
+    Spec("noise_seed", 1, "Seed of the odometry noise."),
+    Spec("odom_frame", "odom", "Frame of the odometry pose.", nonempty=True),
+    Spec("base_frame", "base_link", "Child frame of the odometry.", nonempty=True),
+    *bound_specs(),
 ]
 
 
@@ -150,16 +144,14 @@ def vehicle_config(p: dict) -> VehicleConfig:
 
 
 def help_text() -> str:
-    lines = [__doc__, "Parameters (--ros-args -p name:=value):"]
-    lines += [f"  {p.name:24s} default {p.default!r:22s} {p.description} Valid: {p.valid}." for p in PARAMETERS]
-    return "\n".join(lines)
+    return "\n".join([__doc__, "Parameters (--ros-args -p name:=value):", *help_lines(PARAMETERS)])
 
 
 class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__("simulator")
         self.p = declare(self, PARAMETERS)
-        self.add_on_set_parameters_callback(refuse_read_only(PARAMETERS))
+        self.parameters = ParameterUpdates(self, PARAMETERS, self.p)   # every one read-only: refusals
         config = vehicle_config(self.p)
         self.bounds = bounds_from(self.p)
         problem = initial_state_problem(self.bounds, self.p["initial_state"])

@@ -1,4 +1,5 @@
 # Strategy approximate_linearization: the chapter's default gains (car_control.strategies.approximate_linearization).
+# Generated from its Gains declarations by 'car params --write'; do not edit.
 # Use: controller --ros-args --params-file config/strategies/approximate_linearization.yaml
 controller:
   ros__parameters:
@@ -10,4 +11,4 @@ controller:
     approximate_linearization.variant: "eigenvalue"  # eigenvalue: (29) with constant eigenvalues; input_scaled: (30), three eigenvalues at -alpha |u_d1|; one of eigenvalue, input_scaled
     approximate_linearization.alpha: 5.0  # input-scaled variant (30): eigenvalues at -alpha |u_d1|, 1/m; finite, > 0
     approximate_linearization.min_reference_speed: 0.001  # floor of |u_d1| in the 1/u_d1 terms of (29), m/s; finite, > 0
-    approximate_linearization.chained_margin: 0.05  # smallest |cos(theta)| used in the chained transform (8)-(9); finite, > 0, <= 1
+    approximate_linearization.chained_margin: 0.05  # smallest |cos(theta)| used in the chained transform (8)-(9); in (0, 1]

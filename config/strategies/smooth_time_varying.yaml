@@ -1,4 +1,5 @@
 # Strategy smooth_time_varying: the chapter's default gains (car_control.strategies.smooth_time_varying).
+# Generated from its Gains declarations by 'car params --write'; do not edit.
 # Use: controller --ros-args --params-file config/strategies/smooth_time_varying.yaml
 controller:
   ros__parameters:
@@ -17,4 +18,4 @@ controller:
     smooth_time_varying.path_speed: 1.0  # path task: mean of u1 = ds/dt, m/s; finite
     smooth_time_varying.path_speed_amplitude: 0.0  # path task: amplitude of the sinusoidal part of u1, m/s; finite, >= 0
     smooth_time_varying.path_speed_frequency: 1.0  # path task: angular frequency of the sinusoidal part of u1, rad/s; finite, >= 0
-    smooth_time_varying.cos_margin: 0.05  # smallest |cos theta| (goal frame) / |cos theta_p|, |1 - d c| used (guard); finite, > 0, <= 0.5
+    smooth_time_varying.cos_margin: 0.05  # smallest |cos theta| (goal frame) / |cos theta_p|, |1 - d c| used (guard); in (0, 0.5]

@@ -1,4 +1,5 @@
 # Strategy static_feedback_linearization: the chapter's default gains (car_control.strategies.static_feedback_linearization).
+# Generated from its Gains declarations by 'car params --write'; do not edit.
 # Use: controller --ros-args --params-file config/strategies/static_feedback_linearization.yaml
 controller:
   ros__parameters:
