@@ -67,12 +67,15 @@ def infer_type(default: Any) -> str:
     return STR
 
 
-def number_text(x: float) -> str:
-    """A bound as it reads in the chapter: ``pi/2``, ``1e-5``, ``0.05``."""
+def number_text(x: float, integer: bool = False) -> str:
+    """A bound as it reads in the chapter: ``pi/2``, ``1e-5``, ``0.05``, ``1e3`` (``1000`` for an
+    integer)."""
     for value, text in ((math.pi / 2, "pi/2"), (math.pi, "pi"), (2 * math.pi, "2 pi")):
         if x == value:
             return text
-    if abs(x) >= 1e4 and math.log10(abs(x)).is_integer():
+    if integer and x == int(x):
+        return str(int(x))
+    if abs(x) >= 1e3 and math.log10(abs(x)).is_integer():
         return ("-" if x < 0 else "") + f"1e{int(math.log10(abs(x)))}"
     text = f"{x:g}"
     if "e" in text:
@@ -81,16 +84,16 @@ def number_text(x: float) -> str:
     return text
 
 
-def _range_text(s: Spec) -> str:
+def _range_text(s: Spec, integer: bool = False) -> str:
     lo, hi = s.minimum, s.maximum
     if lo > -math.inf and hi < math.inf:
-        text = ("(" if s.exclusive_minimum else "[") + f"{number_text(lo)}, {number_text(hi)}" + \
+        text = ("(" if s.exclusive_minimum else "[") + f"{number_text(lo, integer)}, {number_text(hi, integer)}" + \
                (")" if s.exclusive_maximum else "]")
         text = "in " + text
     elif lo > -math.inf:
-        text = (">" if s.exclusive_minimum else ">=") + f" {number_text(lo)}"
+        text = (">" if s.exclusive_minimum else ">=") + f" {number_text(lo, integer)}"
     elif hi < math.inf:
-        text = ("<" if s.exclusive_maximum else "<=") + f" {number_text(hi)}"
+        text = ("<" if s.exclusive_maximum else "<=") + f" {number_text(hi, integer)}"
     else:
         text = ""
     if s.nonzero:
@@ -100,7 +103,7 @@ def _range_text(s: Spec) -> str:
 
 def _number_text(s: Spec, integer: bool) -> str:
     """The range of one number: ``an integer in [1, 1000]``, ``finite, > 0 m``, ``-1 or >= 0 s``."""
-    rng = _range_text(s)
+    rng = _range_text(s, integer)
     if integer:
         text = "an integer" + (" " + rng if rng else "")
     elif rng.startswith("in "):

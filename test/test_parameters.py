@@ -22,7 +22,7 @@ from car_tools import params_cmd
           also=(0.0,)), "0 or in (0, pi/2) rad"),
     (Spec("a", -1.0, "", "s", minimum=0.0, also=(-1.0,)), "-1 or finite, >= 0 s"),
     (Spec("a", 1e-3, "", "s", minimum=1e-5, maximum=1.0), "in [1e-5, 1] s"),
-    (Spec("a", 50.0, "", "m/s", minimum=0.0, exclusive_minimum=True, maximum=1e3), "in (0, 1000] m/s"),
+    (Spec("a", 50.0, "", "m/s", minimum=0.0, exclusive_minimum=True, maximum=1e3), "in (0, 1e3] m/s"),
     (Spec("a", 1e4, "", maximum=1e4), "finite, <= 1e4"),
     (Spec("a", 4, "", minimum=1, maximum=1000), "an integer in [1, 1000]"),
     (Spec("a", 1, ""), "an integer"),
