@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from car_common import bounds
-from car_common.parameters import (FLOAT_LIST, Spec, bound_specs, help_line, problem, valid_text, validate)
+from car_common.parameters import FLOAT_LIST, Spec, bound_specs, help_line, problem, valid_text, validate
 from car_control import strategies as registry
 from car_control.strategies.base import gain_specs, validate_gains
 from car_tools import params_cmd
@@ -52,7 +52,8 @@ def test_the_check_agrees_with_the_text_and_names_the_parameter():
     assert validate(lst, (1, 2, 3, 4)) == [1.0, 2.0, 3.0, 4.0]
     for bad in ([0.0, 1.0], [0.0, 0.0, 0.0, math.nan], "0000", 4.0):
         assert problem(lst, bad).startswith("parameter 'initial_state' must be a list of 4 numbers, each finite")
-    custom = Spec("regex", "", "", check=lambda v: "" if v != "(" else "missing )", check_text="a valid regular expression")
+    custom = Spec("regex", "", "", check=lambda v: "" if v != "(" else "missing )",
+                  check_text="a valid regular expression")
     assert problem(custom, "(") == "parameter 'regex' must be a valid regular expression, got '(' (missing ))"
     assert problem(Spec("topics", None, "", type="str_list", nonempty=True, optional=True), None) == ""
 
@@ -81,8 +82,8 @@ def test_gains_are_specs_validated_with_the_strategy_prefix():
         validate_gains("approximate_linearization", registry.strategy_class("approximate_linearization").Gains,
                        {"zeta": -1.0})
     with pytest.raises(ValueError, match=r"k_a must be a number \(finite, > 0\), got 'fast'"):
-        validate_gains("dynamic_feedback_linearization", registry.strategy_class("dynamic_feedback_linearization").Gains,
-                       {"k_a": "fast"})
+        dfl = "dynamic_feedback_linearization"
+        validate_gains(dfl, registry.strategy_class(dfl).Gains, {"k_a": "fast"})
 
 
 def test_the_committed_strategy_files_are_the_generated_ones():
@@ -108,9 +109,9 @@ def test_car_params_check_and_write(tmp_path, capsys):
 
 def test_every_node_parameter_default_is_valid_and_described():
     from car_bag.recorder_node import PARAMETERS as RECORDER
-    from car_control.nodes.controller_params import controller_specs, discover_strategies
     from car_common.ros.params import descriptor
-    from car_sim.nodes.simulator_node import PARAMETERS as SIMULATOR
+    from car_control.nodes.controller_params import controller_specs, discover_strategies
+    from car_sim.nodes.simulator_params import PARAMETERS as SIMULATOR
 
     for specs in (RECORDER, SIMULATOR, controller_specs(*discover_strategies())):
         for s in specs:
