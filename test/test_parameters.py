@@ -146,9 +146,9 @@ def test_on_set_checks_without_side_effects_and_post_set_applies():
             raise ValueError("parameters 'gain' and 'limit': gain must not exceed limit")
         return f"prepared {sorted(changed)}"
 
-    node = _Node()
+    node, refusals = _Node(), []
     updates = ParameterUpdates(node, specs, {"mode": "a", "gain": 1.0, "limit": 2.0}, check,
-                               lambda values, changed, prepared: applied.append((values, prepared)))
+                               lambda values, changed, prepared: applied.append((values, prepared)), refusals.append)
     result = node.on_set([_param("mode", "b")])
     assert not result.successful and result.reason == "parameter 'mode' can only be set at start-up"
     result = node.on_set([_param("gain", -1)])
@@ -165,3 +165,5 @@ def test_on_set_checks_without_side_effects_and_post_set_applies():
     assert node.on_set([_param("use_sim_time", True)]).successful   # not ours: left to rclpy
     node.post_set([_param("use_sim_time", True)])
     assert len(applied) == 1
+    assert refusals == ["parameter 'mode' can only be set at start-up", "parameter 'gain' must be finite, >= 0, got -1",
+                        "parameters 'gain' and 'limit': gain must not exceed limit"]

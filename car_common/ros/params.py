@@ -59,14 +59,14 @@ class ParameterUpdates:
     with :func:`~car_common.parameters.validate`'s message, then ``check`` sees the whole candidate
     set of values (cross-parameter rules; it returns what ``apply`` needs, e.g. a new strategy);
     once rclpy has set the parameters, ``apply`` is called with them. ``values`` holds the values
-    in effect.
+    in effect. ``refused``, if given, hears the reason of every refusal (to count or log them).
     """
 
     def __init__(self, node, specs: Sequence[Spec], values: dict[str, Any], check: Check | None = None,
-                 apply: Apply | None = None) -> None:
+                 apply: Apply | None = None, refused: Callable[[str], None] | None = None) -> None:
         self.by_name = {s.name: s for s in specs}
         self.values = dict(values)
-        self._check, self._apply = check, apply
+        self._check, self._apply, self._refused = check, apply, refused
         self._pending: tuple[dict[str, Any], set[str], Any] | None = None
         node.add_on_set_parameters_callback(self.on_set)
         node.add_post_set_parameters_callback(self.post_set)
@@ -94,11 +94,16 @@ class ParameterUpdates:
                 return SetParametersResult(successful=True)
             prepared = self._check(values, changed) if self._check is not None else None
         except ValueError as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
+            return self._refuse(str(exc))
         except Exception as exc:  # noqa: BLE001 - never crash in a callback
-            return SetParametersResult(successful=False, reason=f"{type(exc).__name__}: {exc}")
+            return self._refuse(f"{type(exc).__name__}: {exc}")
         self._pending = (values, changed, prepared)
         return SetParametersResult(successful=True)
+
+    def _refuse(self, reason: str) -> SetParametersResult:
+        if self._refused is not None:
+            self._refused(reason)
+        return SetParametersResult(successful=False, reason=reason)
 
     def post_set(self, params) -> None:
         """The change was accepted: put it into effect."""
