@@ -54,18 +54,18 @@ from nav_msgs.msg import Odometry
 
 from car_common.ros.fast_wait import SubscriptionPoller
 from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
-from car_sim.models import MODELS
 from car_common.ros.startup import create_node, freeze_heap
 from car_common.bounds import pose_problem
-from car_common.ros.params import (Param, bound_params, bounds_from, declare, finite_list, non_negative, one_of, positive,
-                                 refuse_read_only)
+from car_common.parameters import bounds_from, help_lines
+from car_sim.nodes.simulator_params import PARAMETERS, vehicle_config
+from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.qos import STREAM_QOS
 from car_common.ros.messages import (NON_FINITE, REAR_WHEEL, STEERING, ns_to_time, parse_drive_fields,
                                   time_to_ns)
 from car_common.ros.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder, decode_joint_state
-from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore, TickClock, TickStats, WakeMargin
+from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore, TickClock, TickStats, WakeMargin
 from car_common.types import DriveCommand
-from car_sim.vehicle import ActuatorOptions, steering_for_yaw_rate, NoiseOptions, Vehicle, VehicleConfig, REALISTIC_ACTUATORS, REALISTIC_NOISE, initial_state_problem
+from car_sim.vehicle import steering_for_yaw_rate, Vehicle, initial_state_problem
 
 INF = math.inf
 #: Realtime: timers and services (the executor) are served this often, in the slack between ticks (wall s)...
@@ -76,90 +76,15 @@ SERVICE_MAX_DELAY = 0.5
 OVERRUN_LOG_PERIOD = 1.0
 
 
-def _limit(x) -> bool:
-    return isinstance(x, (int, float)) and (x == 0 or (math.isfinite(x) and x > 0))
-
-
-PARAMETERS = [
-    Param("wheelbase", 1.0, "Distance l between rear and front axle, m.", "> 0 m", positive),
-    Param("initial_state", [0.0, 0.0, 0.0, 0.0], "Start [x m, y m, theta rad, phi rad] of the rear-axle midpoint.",
-          "4 finite numbers", finite_list(4)),
-    Param("model", "rear_drive", "Kinematic model.", "one of " + ", ".join(MODELS), one_of(*MODELS)),
-    Param("mode", LOCKSTEP, "Stepping: lockstep (deterministic) or realtime (wall clock).",
-          "one of " + ", ".join(MODES), one_of(*MODES)),
-    Param("control_period", 0.001, "Control period: one state published per period, s.", "in [1e-5, 1] s",
-          lambda x: isinstance(x, float) and 1e-5 <= x <= 1),
-    Param("substeps", 4, "RK4 integration substeps per control period.", "an integer in 1..1000",
-          lambda x: isinstance(x, int) and 1 <= x <= 1000),
-    Param("cmd_timeout", 0.5, "A command older than this (sim time) stops the car (realtime), s.", "> 0 s", positive),
-    Param("duration", 0.0, "Exit after this much sim time, s (0: run until stopped).", ">= 0 s", non_negative),
-    Param("real_time_factor", 1.0, "Realtime mode: sim seconds per wall second.", "in (0, 100]",
-          lambda x: isinstance(x, float) and 0 < x <= 100),
-    Param("republish_period", 0.2, "Lockstep: re-publish the state while waiting for a command, wall s.",
-          "> 0 s", positive),
-    Param("wait_for_subscribers", 0, "Before t=0, wait until odom, joint_states and /clock have this "
-          "many subscribers each, drive_cmd a publisher, and drive_cmd this many subscribers counting the "
-          "simulator itself (so a recorder is listening to the commands too).",
-          "an integer >= 0", lambda x: isinstance(x, int) and x >= 0),
-    Param("wheel_radius", 0.3, "Rear wheel radius, for joint_states, m.", "> 0 m", positive),
-    Param("profile", "ideal", "Actuator and sensing profile: ideal (the chapter) or realistic (all on).",
-          "ideal or realistic", one_of("ideal", "realistic")),
-    Param("steering_angle_limit", 0.0, "|phi| limit, rad (0: profile default, ideal = none).",
-          "0 or in (0, pi/2) rad", lambda x: _limit(x) and x < math.pi / 2),
-    Param("steering_rate_limit", 0.0, "|phi'| limit, rad/s (0: profile default).", ">= 0", _limit),
-    Param("speed_limit", 0.0, "|v1| limit, m/s (0: profile default).", ">= 0", _limit),
-    Param("steering_time_constant", -1.0, "First-order steering lag, s (-1: profile default, 0: none).",
-          "-1 or >= 0 s", lambda x: x == -1 or non_negative(x)),
-    Param("command_delay", -1.0, "Drive command transport delay, s (-1: profile default, 0: none).",
-          "-1 or >= 0 s", lambda x: x == -1 or non_negative(x)),
-    Param("position_noise_std", -1.0, "Odometry position noise std, m (-1: profile default).",
-          "-1 or >= 0", lambda x: x == -1 or non_negative(x)),
-    Param("heading_noise_std", -1.0, "Odometry heading noise std, rad (-1: profile default).",
-          "-1 or >= 0", lambda x: x == -1 or non_negative(x)),
-    Param("steering_noise_std", -1.0, "Steering angle noise std, rad (-1: profile default).",
-          "-1 or >= 0", lambda x: x == -1 or non_negative(x)),
-    Param("noise_seed", 1, "Seed of the odometry noise.", "an integer", lambda x: isinstance(x, int)),
-    Param("odom_frame", "odom", "Frame of the odometry pose.", "non-empty", lambda x: bool(x)),
-    Param("base_frame", "base_link", "Child frame of the odometry.", "non-empty", lambda x: bool(x)),
-    *bound_params(),
-]
-
-
-def vehicle_config(p: dict) -> VehicleConfig:
-    """The VehicleConfig a parameter set describes (profile defaults, then explicit overrides)."""
-    realistic = p["profile"] == "realistic"
-    base_act = REALISTIC_ACTUATORS if realistic else ActuatorOptions()
-    base_noise = REALISTIC_NOISE if realistic else NoiseOptions()
-
-    def pick(value, default, unset):
-        return default if value == unset else value
-
-    act = ActuatorOptions(
-        steering_angle_limit=pick(p["steering_angle_limit"], base_act.steering_angle_limit, 0.0),
-        steering_rate_limit=pick(p["steering_rate_limit"], base_act.steering_rate_limit, 0.0),
-        speed_limit=pick(p["speed_limit"], base_act.speed_limit, 0.0),
-        steering_time_constant=pick(p["steering_time_constant"], base_act.steering_time_constant, -1.0),
-        command_delay=pick(p["command_delay"], base_act.command_delay, -1.0))
-    noise = NoiseOptions(
-        position_std=pick(p["position_noise_std"], base_noise.position_std, -1.0),
-        heading_std=pick(p["heading_noise_std"], base_noise.heading_std, -1.0),
-        steering_std=pick(p["steering_noise_std"], base_noise.steering_std, -1.0),
-        seed=p["noise_seed"])
-    return VehicleConfig(wheelbase=p["wheelbase"], model=p["model"], wheel_radius=p["wheel_radius"],
-                         substeps=p["substeps"], actuators=act, noise=noise)
-
-
 def help_text() -> str:
-    lines = [__doc__, "Parameters (--ros-args -p name:=value):"]
-    lines += [f"  {p.name:24s} default {p.default!r:22s} {p.description} Valid: {p.valid}." for p in PARAMETERS]
-    return "\n".join(lines)
+    return "\n".join([__doc__, "Parameters (--ros-args -p name:=value):", *help_lines(PARAMETERS)])
 
 
 class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__("simulator")
         self.p = declare(self, PARAMETERS)
-        self.add_on_set_parameters_callback(refuse_read_only(PARAMETERS))
+        self.parameters = ParameterUpdates(self, PARAMETERS, self.p)   # every one read-only: refusals
         config = vehicle_config(self.p)
         self.bounds = bounds_from(self.p)
         problem = initial_state_problem(self.bounds, self.p["initial_state"])
