@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from car_common.parameters import Spec, problem, renamed, validate
+
 #: Reason keys returned by the checks.
 NON_FINITE = "non_finite"
 SPEED_BOUND = "speed_bound"
@@ -36,26 +38,39 @@ class Bounds:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field and its valid range."""
-        for name, (valid, ok) in BOUND_RANGES.items():
-            value = getattr(self, name)
-            if not bound_ok(name, value):
-                raise ValueError(f"{name} must be {valid}, got {value!r}")
+        for spec in BOUND_SPECS:
+            validate(spec, getattr(self, spec.name), label=spec.name)
 
 
-#: Valid range of each field of :class:`Bounds`: (text, predicate on a finite number). Nodes declare
-#: the fields as parameters of the same names with these ranges.
-BOUND_RANGES = {
-    "max_speed": ("in (0, 1e3] m/s", lambda v: 0 < v <= 1e3),
-    "max_steering_rate": ("in (0, 1e4] rad/s", lambda v: 0 < v <= 1e4),
-    "max_steering_angle": ("in (0, pi/2) rad", lambda v: 0 < v < math.pi / 2),
-    "workspace": ("in (0, 1e7] m", lambda v: 0 < v <= 1e7),
-}
+#: The declaration of each field of :class:`Bounds` (range, unit, description): the checks below,
+#: the nodes' parameters of the same names and their ``--help`` lines all come from it.
+BOUND_SPECS: tuple[Spec, ...] = (
+    Spec("max_speed", Bounds.max_speed, "Input guard: largest |v1| (drive velocity) of a command.", "m/s",
+         minimum=0.0, exclusive_minimum=True, maximum=1e3),
+    Spec("max_steering_rate", Bounds.max_steering_rate, "Input guard: largest |v2| (steering rate) of a command.", "rad/s",
+         minimum=0.0, exclusive_minimum=True, maximum=1e4),
+    Spec("max_steering_angle", Bounds.max_steering_angle, "Input guard: largest |phi| (steering angle) of a state or set-point; "
+         "below pi/2, where tan(phi) in (4) blows up.", "rad",
+         minimum=0.0, exclusive_minimum=True, maximum=math.pi / 2, exclusive_maximum=True),
+    Spec("workspace", Bounds.workspace, "Input guard: largest |x|, |y| of a state, pose or reference point.", "m",
+         minimum=0.0, exclusive_minimum=True, maximum=1e7),
+)
+_BOUND_SPEC = {spec.name: spec for spec in BOUND_SPECS}
 
 
 def bound_ok(name: str, value: object) -> bool:
     """Whether ``value`` is a valid ``name`` field of :class:`Bounds`."""
-    return (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-            and BOUND_RANGES[name][1](value))
+    return not isinstance(value, bool) and not problem(_BOUND_SPEC[name], value)
+
+
+def bound_specs(read_only: bool = True) -> list[Spec]:
+    """The bounds as node parameters of the same names, defaults and valid ranges."""
+    return [renamed(spec, spec.name, read_only=read_only) for spec in BOUND_SPECS]
+
+
+def bounds_from(values: dict[str, Any]) -> Bounds:
+    """The :class:`Bounds` of validated parameter values."""
+    return Bounds(**{spec.name: float(values[spec.name]) for spec in BOUND_SPECS})
 
 
 DEFAULT_BOUNDS = Bounds()

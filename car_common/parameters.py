@@ -242,30 +242,3 @@ def help_lines(specs: Sequence[Spec], width: int = 24) -> list[str]:
 def renamed(s: Spec, name: str, **changes: Any) -> Spec:
     """``s`` under another name (a gain ``k`` of strategy ``x`` is the parameter ``x.k``)."""
     return dataclasses.replace(s, name=name, **changes)
-
-
-# --------------------------------------------------------------------------- the input guard's bounds
-_BOUND_SPECS = (
-    ("max_speed", "Input guard: largest |v1| (drive velocity) of a command.", "m/s", 1e3, False),
-    ("max_steering_rate", "Input guard: largest |v2| (steering rate) of a command.", "rad/s", 1e4, False),
-    ("max_steering_angle", "Input guard: largest |phi| (steering angle) of a state or set-point; below pi/2, "
-     "where tan(phi) in (4) blows up.", "rad", math.pi / 2, True),
-    ("workspace", "Input guard: largest |x|, |y| of a state, pose or reference point.", "m", 1e7, False),
-)
-
-
-def bound_specs(read_only: bool = True) -> list[Spec]:
-    """The input guard's physical bounds (:class:`car_common.bounds.Bounds`) as parameters of the
-    same names and defaults: each in (0, maximum]."""
-    from car_common.bounds import DEFAULT_BOUNDS
-
-    return [Spec(name, float(getattr(DEFAULT_BOUNDS, name)), doc, unit, minimum=0.0, exclusive_minimum=True,
-                 maximum=hi, exclusive_maximum=open_hi, read_only=read_only)
-            for name, doc, unit, hi, open_hi in _BOUND_SPECS]
-
-
-def bounds_from(values: dict[str, Any]) -> Any:
-    """The :class:`car_common.bounds.Bounds` of validated parameter values."""
-    from car_common.bounds import Bounds
-
-    return Bounds(**{f.name: float(values[f.name]) for f in dataclasses.fields(Bounds)})

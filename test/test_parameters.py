@@ -3,6 +3,7 @@ text, the --help line and the ROS descriptor; the check/apply pair (car_common.r
 strategies' parameter files generated from their gain declarations (car params)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from types import SimpleNamespace
 
@@ -10,7 +11,8 @@ import pytest
 import yaml
 
 from car_common import bounds
-from car_common.parameters import FLOAT_LIST, Spec, bound_specs, help_line, problem, valid_text, validate
+from car_common.bounds import bound_specs
+from car_common.parameters import FLOAT_LIST, Spec, help_line, problem, valid_text, validate
 from car_control import strategies as registry
 from car_control.strategies.base import gain_specs, validate_gains
 from car_tools import params_cmd
@@ -58,15 +60,19 @@ def test_the_check_agrees_with_the_text_and_names_the_parameter():
     assert problem(Spec("topics", None, "", type="str_list", nonempty=True, optional=True), None) == ""
 
 
-def test_the_bounds_parameters_agree_with_car_common_bounds():
+def test_the_bounds_parameters_have_the_ranges_of_the_input_guard():
     specs = {s.name: s for s in bound_specs()}
-    assert set(specs) == set(bounds.BOUND_RANGES)
+    assert set(specs) == {f.name for f in dataclasses.fields(bounds.Bounds)}
     for name, s in specs.items():
         assert s.default == getattr(bounds.DEFAULT_BOUNDS, name) and s.read_only
         hi = {"max_speed": 1e3, "max_steering_rate": 1e4, "max_steering_angle": math.pi / 2, "workspace": 1e7}[name]
         for value in (-1.0, 0.0, 1e-9, 0.5 * hi, hi * (1 - 1e-12), hi, hi * (1 + 1e-12), math.inf, math.nan):
-            assert (problem(s, value) == "") == bounds.bound_ok(name, value), (name, value)
+            expected = 0 < value < hi if name == "max_steering_angle" else 0 < value <= hi  # nan: False
+            assert (problem(s, value) == "") == expected == bounds.bound_ok(name, value), (name, value)
     assert valid_text(specs["max_steering_angle"]) == "in (0, pi/2) rad"
+    assert not bounds.bound_ok("max_speed", True)
+    with pytest.raises(ValueError, match=r"max_speed must be in \(0, 1e3\] m/s, got -1"):
+        bounds.Bounds(max_speed=-1.0).validate()
 
 
 def test_gains_are_specs_validated_with_the_strategy_prefix():

@@ -132,7 +132,7 @@ from car_control.reference_messages import (SPEC_TOPIC, is_head_of, msg_to_goal,
 from car_control.reference_types import ReferenceKind
 from car_common.ros.startup import create_node, freeze_heap
 from car_common.frames import quaternion_to_yaw
-from car_common.parameters import bounds_from
+from car_common.bounds import bounds_from
 from car_common.ros.params import ParameterUpdates, declare
 from car_control.nodes.controller_params import (LOCKSTEP, REBUILDING, change_summary, controller_specs,
                                                  describe_parameters, discover_strategies, gain_owners, make_strategy)

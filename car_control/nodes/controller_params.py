@@ -14,7 +14,8 @@ import json
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from car_common.parameters import Spec, bound_specs, help_line
+from car_common.bounds import bound_specs
+from car_common.parameters import Spec, help_line
 from car_control import strategies as registry
 from car_control.reference_types import ReferenceKind
 from car_control.strategies.base import Strategy, gain_spec, gain_specs

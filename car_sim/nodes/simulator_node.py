@@ -56,7 +56,8 @@ from car_common.ros.fast_wait import SubscriptionPoller
 from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_common.ros.startup import create_node, freeze_heap
 from car_common.bounds import pose_problem
-from car_common.parameters import bounds_from, help_lines
+from car_common.bounds import bounds_from
+from car_common.parameters import help_lines
 from car_sim.nodes.simulator_params import PARAMETERS, vehicle_config
 from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.qos import STREAM_QOS

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 
-from car_common.parameters import Spec, bound_specs
+from car_common.bounds import bound_specs
+from car_common.parameters import Spec
 from car_sim.models import MODELS
 from car_sim.stepper import LOCKSTEP, MODES
 from car_sim.vehicle import REALISTIC_ACTUATORS, REALISTIC_NOISE, ActuatorOptions, NoiseOptions, VehicleConfig
