@@ -24,6 +24,15 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def wrap_angle_atan2(angle: float) -> float:
+    """``angle`` wrapped into [-pi, pi] as ``atan2(sin angle, cos angle)``: the angle of
+    :func:`wrap_angle`, but not always to the last bit (and +pi may stay +pi). The trajectory
+    references (:mod:`car_control.reference.trajectory`, ``tracking_errors``) have always wrapped
+    this way; they keep it so that their numbers stay bit for bit (``car paper`` differs in the
+    last bit with :func:`wrap_angle`)."""
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
 def to_frame(x: float, y: float, theta: float, frame_x: float, frame_y: float, frame_theta: float
              ) -> tuple[float, float, float]:
     """A pose expressed in the frame whose origin is ``(frame_x, frame_y, frame_theta)``."""

@@ -3,7 +3,7 @@
 Sect. 3.1: a trajectory is feasible for the car when it is three times differentiable; from the
 flat output and its derivatives up to third order (21)-(24) give the reference state and inputs.
 Every curve here returns those derivatives in closed form as a
-:class:`~car_control.reference_types.FlatOutputSample`; ``t`` is the curve's own time (s, from its
+:class:`~car_control.reference.types.FlatOutputSample`; ``t`` is the curve's own time (s, from its
 start, any real value).
 
 Curves (``make_curve(name, params, direction)``):
@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Mapping
 
-from car_control.reference_types import FlatOutputSample
+from car_control.reference.types import FlatOutputSample
 
 Derivatives = tuple[float, float, float, float, float, float, float, float]
 

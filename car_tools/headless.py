@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from car_control.reference_builder import build_reference_from_spec
+from car_control.reference.kinds import build_reference_from_spec
 from car_control.strategies import make_strategy
 from car_common.frames import through_quaternion
 from car_common.types import DriveCommand

@@ -17,6 +17,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from car_common.frames import wrap_angle
+
 #: Cartesian error below which a tracking run counts as converged, m.
 CONVERGED_M = 0.01
 #: Goal tolerances (position m, angles rad) for which the entry time is reported.
@@ -42,11 +44,6 @@ def json_safe(value: Any) -> Any:
         v = float(value)
         return v if math.isfinite(v) else None
     return value
-
-
-def wrap(angle: np.ndarray) -> np.ndarray:
-    """Angles wrapped into [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def settle_time(t: np.ndarray, ok: np.ndarray) -> float | None:
@@ -105,7 +102,7 @@ def input_summary(arrays: Mapping[str, np.ndarray]) -> dict[str, Any]:
 def reference_states(reference: Any, t: np.ndarray, wheelbase: float) -> dict[str, np.ndarray]:
     """The reference car state ``(x_d, y_d, theta_d, phi_d)`` and feedforward ``(v_d1, v_d2)`` of
     (21)-(24) at each time of ``t`` (sim time, s), from ``reference.sample(t)``."""
-    from car_control.references import car_reference
+    from car_control.reference.flat_output import car_reference
 
     n = t.size
     out = {k: [0.0] * n for k in ("x", "y", "theta", "phi", "v1", "v2")}
@@ -128,7 +125,7 @@ def tracking_errors(arrays: Mapping[str, np.ndarray], ref: Mapping[str, np.ndarr
     """Errors reference minus actual (x~ = x_d - x), heading error wrapped, and the cartesian norm."""
     ex = ref["x"] - arrays["x"]
     ey = ref["y"] - arrays["y"]
-    return {"x": ex, "y": ey, "theta": wrap(ref["theta"] - arrays["theta"]),
+    return {"x": ex, "y": ey, "theta": wrap_angle(ref["theta"] - arrays["theta"]),
             "phi": ref["phi"] - arrays["phi"], "cartesian": np.hypot(ex, ey),
             "v1": arrays["v1"] - ref["v1"], "v2": arrays["v2"] - ref["v2"]}
 
@@ -185,7 +182,7 @@ def goal_errors(arrays: Mapping[str, np.ndarray], goal: Sequence[float]) -> dict
     c, s = math.cos(gth), math.sin(gth)
     dx, dy = arrays["x"] - gx, arrays["y"] - gy
     ex, ey = c * dx + s * dy, -s * dx + c * dy
-    return {"x": ex, "y": ey, "theta": wrap(arrays["theta"] - gth), "phi": arrays["phi"].copy(),
+    return {"x": ex, "y": ey, "theta": wrap_angle(arrays["theta"] - gth), "phi": arrays["phi"].copy(),
             "cartesian": np.hypot(ex, ey)}
 
 
@@ -242,7 +239,7 @@ def path_errors(arrays: Mapping[str, np.ndarray], path: Any) -> dict[str, np.nda
         hint = _field(p, "s", 0)
         d[i] = _field(p, "d", 1)
         theta_t[i] = _field(p, "theta_t", 2)
-    return {"d": np.asarray(d, dtype=float), "theta_p": wrap(arrays["theta"] - np.asarray(theta_t, dtype=float))}
+    return {"d": np.asarray(d, dtype=float), "theta_p": wrap_angle(arrays["theta"] - np.asarray(theta_t, dtype=float))}
 
 
 def path_distances(arrays: Mapping[str, np.ndarray], path: Any) -> np.ndarray:

@@ -81,7 +81,7 @@ def _finite_arrays(arrays: Mapping[str, Any]) -> dict[str, np.ndarray]:
 
 def build_run_reference(scenario: Any) -> Any:
     """The reference of ``scenario``, exactly as the runs build it (trajectory sampled every control period)."""
-    from car_control.reference_builder import build_reference_from_spec
+    from car_control.reference.kinds import build_reference_from_spec
 
     return build_reference_from_spec(scenario.reference, scenario.vehicle.wheelbase,
                                      scenario.control_period, scenario.duration)

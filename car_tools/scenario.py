@@ -567,7 +567,7 @@ def _check_within_bounds(initial: Sequence[float], chained: bool, reference: Ref
     """The start and the reference within the input guard's default bounds (car_common.bounds), which
     every node applies: a run that would start or lead outside them is refused before it starts."""
     from car_common.bounds import DEFAULT_BOUNDS, reference_points_problem
-    from car_control.reference_builder import build_reference_from_spec
+    from car_control.reference.kinds import build_reference_from_spec
     from car_sim.vehicle import initial_state_problem
 
     problem = initial_state_problem(DEFAULT_BOUNDS, initial)

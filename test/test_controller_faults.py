@@ -23,7 +23,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from car_common.bounds import DEFAULT_BOUNDS
-from car_control.reference_builder import build_reference_from_spec
+from car_control.reference.kinds import build_reference_from_spec
 from car_control.strategies import make_strategy
 from car_common.frames import quaternion_to_yaw, through_quaternion
 from car_common.ros.qos import STREAM_QOS

@@ -25,9 +25,9 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_control.nodes.controller_node import LATCHED, STATE_QOS, controller_arguments, gain_default, strategy_params_yaml
-from car_control.reference_builder import build_reference
-from car_control.reference_messages import goal_to_msg, trajectory_to_msg
-from car_control.reference_types import Goal
+from car_control.reference.kinds import build_reference
+from car_control.nodes.reference_wire import goal_to_msg, trajectory_to_msg
+from car_control.reference.types import Goal
 from car_control.strategies import BUILTIN_STRATEGIES, make_strategy, strategy_class
 from car_common.frames import through_quaternion
 from car_common.ros.messages import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
@@ -40,7 +40,7 @@ ROOT = FsPath(__file__).resolve().parent.parent
 
 FAKE_COUNTER = '''
 from dataclasses import dataclass
-from car_control.reference_types import ReferenceKind
+from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import Strategy, StrategyOutput, gain
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ STRATEGY = Counter
 
 FAKE_GOAL = '''
 from dataclasses import dataclass
-from car_control.reference_types import ReferenceKind
+from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import Strategy, StrategyOutput, gain
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ STRATEGY = ToGoal
 '''
 
 FAKE_BAD = '''
-from car_control.reference_types import ReferenceKind
+from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import Strategy, StrategyOutput
 
 class Bad(Strategy):
@@ -473,7 +473,8 @@ def test_input_guard_states_references_initialpose_and_saturation(client, proces
         # issue 9: it raised in the callback and the controller exited): dropped, the node lives on.
         from std_msgs.msg import String
 
-        from car_control.reference_messages import SPEC_TOPIC, trajectory_spec
+        from car_common.contract import REFERENCE_SPEC as SPEC_TOPIC
+        from car_control.reference.spec import trajectory_spec
         spec_pub = client.create_publisher(String, SPEC_TOPIC, LATCHED)
         import json
 

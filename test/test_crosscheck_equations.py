@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 from car_control import chained as ch
-from car_control import path as pth
-from car_control import references as refs
+from car_control.reference import path_coordinates as pth
+from car_control.reference import flat_output as refs
 from car_control.chained_general import ChainedOutputMap
-from car_control.reference_types import FlatOutputSample, Goal
+from car_control.reference.types import FlatOutputSample, Goal
 from car_control.strategies import make_strategy
 from car_control.strategies.nonsmooth_time_varying import BacksteppingLaw, sampled_gain
 from car_control.strategies.static_feedback_linearization import decoupling_matrix, output_point

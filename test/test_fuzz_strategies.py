@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds, state_problem
-from car_control.reference_builder import build_reference
+from car_control.reference.kinds import build_reference
 from car_control.strategies import BUILTIN_STRATEGIES, make_strategy
 
 WHEELBASE = 0.5

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from car_control.reference_types import Goal, ReferenceKind
+from car_control.reference.kinds import ReferenceKind
+from car_control.reference.types import Goal
 from car_control.strategies import register
 from car_control.strategies.base import Strategy, StrategyOutput, gain
 from car_tools.headless import run_headless, simulate

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds
-from car_control.reference_builder import build_reference
+from car_control.reference.kinds import build_reference
 from car_control.strategies import make_strategy
 from car_control.strategies.base import Strategy, StrategyOutput
 from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore

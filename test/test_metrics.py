@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from car_control.reference_types import Goal
+from car_control.reference.types import Goal
 from car_tools import metrics as M
 
 
@@ -18,7 +18,7 @@ class _Circle:
         self.R, self.w = radius, w
 
     def sample(self, t):
-        from car_control.reference_types import FlatOutputSample
+        from car_control.reference.types import FlatOutputSample
         R, w = self.R, self.w
         s, c = math.sin(w * t), math.cos(w * t)
         return FlatOutputSample(R * s, R * (1 - c), R * w * c, R * w * s, -R * w * w * s, R * w * w * c,
@@ -30,7 +30,7 @@ def _arrays(t, x, y, theta, phi, v1, v2):
 
 
 def test_reference_states_of_a_circle_follow_21_to_24():
-    pytest.importorskip("car_control.references")
+    pytest.importorskip("car_control.reference.flat_output")
     t = np.linspace(0.0, 20.0, 2001)
     ref = M.reference_states(_Circle(2.0, 0.5), t, wheelbase=0.5)
     np.testing.assert_allclose(ref["v1"], 1.0, atol=1e-12)                 # v_d1 = R w
@@ -120,8 +120,8 @@ def test_goal_metrics_in_the_goal_frame_and_sign_changes():
 
 
 def test_path_metrics_with_a_straight_path():
-    pytest.importorskip("car_control.path")
-    from car_control.path import SampledPath
+    pytest.importorskip("car_control.reference.path")
+    from car_control.reference.path import SampledPath
     path = SampledPath.from_points(np.linspace(0, 10, 201), np.zeros(201))
     t = np.linspace(0, 5, 501)
     d = 0.3 * np.exp(-t)

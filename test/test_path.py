@@ -1,4 +1,4 @@
-"""Path coordinates (14), their chained form (15), and sampled paths (car_control.path)."""
+"""Path coordinates (14), their chained form (15), and sampled paths (car_control.reference.path, car_control.reference.path_coordinates)."""
 from __future__ import annotations
 
 import math
@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from car_control.path import (PathSequence, PathTracker, SampledPath, find_cusps, path_alphas, path_chained,
-                              path_chained_inputs, path_kinematics, to_path_coordinates, x2_partials)
+from car_control.reference.path import PathSequence, SampledPath, find_cusps
+from car_control.reference.path_coordinates import (PathTracker, path_alphas, path_chained, path_chained_inputs, path_kinematics, to_path_coordinates, x2_partials)
 from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle, VehicleConfig
 

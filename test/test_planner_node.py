@@ -17,9 +17,10 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_control.nodes.planner_node import LATCHED, parse_curve_params, planner_arguments
-from car_control.reference_builder import build_reference
-from car_control.reference_messages import (HEAD_SAMPLES, SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path_points,
-                                            msg_to_trajectory, spec_to_trajectory)
+from car_control.reference.kinds import build_reference
+from car_control.reference.spec import HEAD_SAMPLES, is_head_of, spec_to_trajectory
+from car_common.contract import REFERENCE_SPEC as SPEC_TOPIC
+from car_control.nodes.reference_wire import msg_to_goal, msg_to_path_points, msg_to_trajectory
 from car_tools.processes import wait_until
 
 START_TIMEOUT = 30.0  # s: a loaded 2-core machine starts Python + rclpy slowly

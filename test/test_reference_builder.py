@@ -7,16 +7,18 @@ import sys
 
 import pytest
 
-from car_control.reference_builder import build_reference, build_reference_from_spec, path_points
-from car_control.reference_types import Goal
+from car_control.reference.builder import path_points
+from car_control.reference.kinds import build_reference, build_reference_from_spec
+from car_control.reference.types import Goal
 
 pytest.importorskip("car_control.curves")
-pytest.importorskip("car_control.references")
-pytest.importorskip("car_control.path")
+pytest.importorskip("car_control.reference.flat_output")
+pytest.importorskip("car_control.reference.path")
 
 from car_control.curves import make_curve  # noqa: E402
-from car_control.path import PathSequence, SampledPath  # noqa: E402
-from car_control.references import CurveTrajectory, SampledTrajectory  # noqa: E402
+from car_control.reference.curve_trajectory import CurveTrajectory  # noqa: E402
+from car_control.reference.path import PathSequence, SampledPath  # noqa: E402
+from car_control.reference.trajectory import SampledTrajectory  # noqa: E402
 
 CIRCLE = {"radius": 2.0, "angular_velocity": 0.5}
 
@@ -96,7 +98,7 @@ def test_from_spec_matches_plain_arguments():
 
 
 def test_car_control_does_not_import_car_tools():
-    code = ("import sys, car_control.reference_builder as rb; "
+    code = ("import sys, car_control.reference.kinds as rb; "
             "rb.build_reference('trajectory', 'circle', {}, wheelbase=1.0, sample_period=0.1, duration=1.0); "
             "rb.build_reference('path', 'circle', {}, wheelbase=1.0, sample_period=0.1, duration=10.0); "
             "bad = [m for m in sys.modules if m.startswith('car_tools')]; assert not bad, bad")
@@ -104,7 +106,7 @@ def test_car_control_does_not_import_car_tools():
 
 
 def test_path_from_points_rebuilds_the_same_path():
-    from car_control.reference_builder import path_from_points
+    from car_control.reference.builder import path_from_points
     curve = make_curve("eight", {}, "forward")
     built = build_reference("path", "eight", {}, wheelbase=1.0, sample_period=0.001, duration=30.0)
     again = path_from_points(*path_points(curve, 30.0))

@@ -15,8 +15,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_control.nodes.controller_node import LATCHED, STATE_QOS, controller_arguments
 from car_control.nodes.planner_node import planner_arguments
-from car_control.reference_builder import build_reference
-from car_control.reference_messages import trajectory_to_msg
+from car_control.reference.kinds import build_reference
+from car_control.nodes.reference_wire import trajectory_to_msg
 from car_control.strategies import make_strategy
 from car_common.frames import through_quaternion
 from car_common.ros.messages import make_joint_states, make_odom, parse_drive_cmd, time_to_ns

@@ -6,8 +6,8 @@ import pytest
 
 from car_control.chained import to_chained
 from car_control.curves import make_curve
-from car_control.references import (RestToRestTiming, SampledTrajectory, TimedCurve, car_reference,
-                                    chained_reference, heading_rates)
+from car_control.reference.flat_output import (RestToRestTiming, TimedCurve, car_reference, chained_reference, heading_rates)
+from car_control.reference.trajectory import SampledTrajectory
 from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle, VehicleConfig
 
@@ -156,7 +156,7 @@ def test_sampled_trajectory_rebuilt_from_columns_gives_same_samples():
 def _old_eager_table(curve, start_time, duration, sample_period):
     """The table as SampledTrajectory.from_curve built it before the lazy table (a Python loop
     over every node), kept here as the reference the lazy table must equal bit for bit."""
-    from car_control.references import heading_rates
+    from car_control.reference.flat_output import heading_rates
 
     period_ns = int(round(sample_period * 1e9))
     duration_ns = int(round(duration * 1e9))
@@ -181,7 +181,7 @@ def _old_eager_table(curve, start_time, duration, sample_period):
     ("line", "forward", 0.3, 3.0, 0.001),
 ])
 def test_lazy_table_equals_the_eager_table_bit_for_bit(name, direction, start, duration, period):
-    from car_control.references import CurveTrajectory
+    from car_control.reference.curve_trajectory import CurveTrajectory
 
     curve = make_curve(name, None, direction)
     old = _old_eager_table(curve, start, duration, period)
@@ -205,7 +205,7 @@ def test_lazy_table_equals_the_eager_table_bit_for_bit(name, direction, start, d
 def test_lazy_table_sampled_in_time_order_evaluates_a_few_nodes_per_call():
     """After the first chunk, a loop sampling every node in order never pays for a whole chunk in
     one call (a realtime period): the next chunk is evaluated ahead, ``prefetch`` nodes a call."""
-    from car_control.references import CurveTrajectory
+    from car_control.reference.curve_trajectory import CurveTrajectory
 
     class Counting:
         def __init__(self, curve):

@@ -59,7 +59,7 @@ def test_write_run_outputs_and_report_from_the_folder(tmp_path, capsys):
 
 
 def test_trajectory_run_outputs_have_errors_figure(tmp_path):
-    pytest.importorskip("car_control.references")
+    pytest.importorskip("car_control.reference.flat_output")
     data = {"name": "line", "vehicle": {"wheelbase": 1.0}, "initial_state": [0.0, 0.1, 0.0, 0.0],
             "duration": 2.0, "control_period": 0.01,
             "reference": {"kind": "trajectory", "curve": "line", "params": {"speed": 1.0}},

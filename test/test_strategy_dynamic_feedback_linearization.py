@@ -6,7 +6,7 @@ from hypothesis import given, settings, strategies as st
 
 from car_control.chained import from_chained
 from car_control.curves import make_curve
-from car_control.references import car_reference
+from car_control.reference.flat_output import car_reference
 from car_control.strategies import make_strategy
 from closed_loop_helpers import closed_loop
 

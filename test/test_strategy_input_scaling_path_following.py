@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from car_control.path import PathSequence, SampledPath
-from car_control.reference_types import ReferenceKind
+from car_control.reference.kinds import ReferenceKind
+from car_control.reference.path import PathSequence, SampledPath
 from car_control.strategies import make_strategy
 from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle, VehicleConfig

@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from car_control.reference_types import Goal, ReferenceKind
+from car_control.reference.kinds import ReferenceKind
+from car_control.reference.types import Goal
 from car_control.strategies import make_strategy
 from car_control.strategies.nonsmooth_time_varying import BacksteppingLaw, sampled_gain
 from car_common.types import DriveCommand

@@ -8,8 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from car_control.path import SampledPath
-from car_control.reference_types import Goal, ReferenceKind
+from car_control.reference.kinds import ReferenceKind
+from car_control.reference.path import SampledPath
+from car_control.reference.types import Goal
 from car_control.strategies import make_strategy
 from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle, VehicleConfig

@@ -126,13 +126,13 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_common.bounds import WORKSPACE_BOUND, Bounds, pose_problem, reference_points_problem, state_problem
 from car_control import strategies as registry
-from car_control.reference_messages import (SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path, msg_to_trajectory,
-                                            spec_to_trajectory)
-from car_control.reference_types import ReferenceKind
+from car_common.contract import REFERENCE_SPEC as SPEC_TOPIC
+from car_control.nodes.reference_wire import REFERENCE_WIRE, msg_to_goal, msg_to_path, msg_to_trajectory
+from car_control.reference.kinds import REFERENCE_KINDS, ReferenceKind
+from car_control.reference.spec import is_head_of, spec_to_trajectory
 from car_control.strategies.base import Strategy, describe_range, validate_gains
 from car_common.ros.startup import create_node, freeze_heap
 from car_common.frames import quaternion_to_yaw
@@ -152,8 +152,7 @@ STAMP_RESTART_NS = 1_000_000_000  # realtime: a state this much older than the n
 DIAGNOSTICS_PERIOD = 0.5    # s of wall time
 HOUSEKEEPING_PERIOD = 0.05  # s of wall time (expiry of a held lockstep state)
 
-REFERENCE_TOPICS = {ReferenceKind.TRAJECTORY: "reference_trajectory", ReferenceKind.PATH: "reference_path",
-                    ReferenceKind.GOAL: "goal_pose"}
+REFERENCE_TOPICS = {kind: row.topic for kind, row in REFERENCE_KINDS.items()}  # the table of reference kinds
 
 PARAMETERS = [
     Param("strategy", DEFAULT_STRATEGY, "Control law, by registry name.", "a registered strategy",
@@ -359,14 +358,15 @@ class ControllerNode(Node):
         # Raw: the hot path reads stamp, pose and steering straight from the CDR (car_common.ros.state_wire).
         self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, STATE_QOS, raw=True)
         self.js_sub = self.create_subscription(JointState, "joint_states", self._on_joint_states, STATE_QOS, raw=True)
-        # The spec first (a planner's spec usually arrives before its head then). Raw: a big
-        # trajectory is read with numpy views (reference_messages.trajectory_arrays_from_cdr), not
-        # deserialized into Python point objects (seconds for 30k points).
+        # The spec first (a planner's spec usually arrives before its head then). Then one
+        # subscription per kind of the table (car_control.nodes.reference_wire); raw where the
+        # decoder reads the CDR: a big trajectory is read with numpy views
+        # (trajectory_wire.trajectory_arrays_from_cdr), not deserialized into Python point objects.
         self.create_subscription(String, SPEC_TOPIC, self._on_spec, LATCHED)
-        self.create_subscription(MultiDOFJointTrajectory, REFERENCE_TOPICS[ReferenceKind.TRAJECTORY],
-                                 self._on_trajectory, LATCHED, raw=True)
-        self.create_subscription(Path, REFERENCE_TOPICS[ReferenceKind.PATH], self._on_path, LATCHED)
-        self.create_subscription(PoseStamped, REFERENCE_TOPICS[ReferenceKind.GOAL], self._on_goal, LATCHED)
+        on_reference = {ReferenceKind.TRAJECTORY: self._on_trajectory, ReferenceKind.PATH: self._on_path,
+                        ReferenceKind.GOAL: self._on_goal}
+        for kind, wire in REFERENCE_WIRE.items():
+            self.create_subscription(wire.message_type, wire.topic, on_reference[kind], LATCHED, raw=wire.raw)
         self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initial_pose, 10)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)

@@ -1,7 +1,9 @@
 """Reference planner node (executable ``planner``): builds the reference of a run and publishes it latched.
 
-A thin ROS shell around :func:`car_control.reference_builder.build_reference` (the same call the
-headless runner makes), so ROS and headless runs follow identical references.
+A thin ROS shell around the table of reference kinds: it builds the reference with
+:func:`car_control.reference.kinds.build_from_request` (the call the headless runner makes, through
+``build_reference``), so ROS and headless runs follow identical references, and publishes what the
+kind's row of :data:`car_control.nodes.reference_wire.REFERENCE_WIRE` packs.
 
 Parameters (``--ros-args -p name:=value``; every one may be changed at run time, a change that is
 accepted rebuilds and republishes the reference):
@@ -33,14 +35,14 @@ wheelbase           ``1.0``                m, > 0
 ==================  =====================  =====================================================
 
 Topics (all latched: reliable, TRANSIENT_LOCAL, depth 1; formats in
-:mod:`car_control.reference_messages`):
+:mod:`car_control.nodes.reference_wire` and :mod:`car_control.reference.spec`):
 
 - ``reference_kind: trajectory`` -> ``reference_spec`` (std_msgs/String: JSON, the curve and the
   arguments of ``build_reference``, from which the controller builds the very object the headless
   runner samples), then ``reference_trajectory`` (trajectory_msgs/MultiDOFJointTrajectory, stamped
   with the start time) holding the table's first ``HEAD_SAMPLES`` (2000) nodes, exact. Both are
   bounded, so start-up time and memory do not depend on ``duration`` (the table itself is lazy,
-  :class:`car_control.references.CurveTrajectory`);
+  :class:`car_control.reference.curve_trajectory.CurveTrajectory`);
 - ``path`` -> ``reference_path`` (nav_msgs/Path, the curve's points, stamped with ``start_time``);
 - ``goal`` -> ``goal_pose`` (geometry_msgs/PoseStamped, stamped with ``start_time``).
 
@@ -68,29 +70,22 @@ from typing import Any, Mapping, Sequence
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import String
-from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from car_control import reference_builder
+from car_common import contract
 from car_common.bounds import DEFAULT_BOUNDS, pose_problem
-from car_control.reference_messages import (HEAD_SAMPLES, SPEC_TOPIC, goal_to_msg, path_to_msg, trajectory_spec,
-                                            trajectory_to_msg)
+from car_common.ros.params import Param, check_value, coerce, finite_list, one_of, positive
 from car_common.ros.qos import LATCHED
 from car_common.ros.startup import create_node
-from car_common.ros.params import Param, check_value, coerce, finite_list, one_of, positive
+from car_control.nodes.reference_wire import REFERENCE_WIRE
+from car_control.reference.builder import DIRECTIONS, ReferenceRequest
+from car_control.reference.kinds import KIND_NAMES, REFERENCE_KINDS, ReferenceKind, build_from_request
 
-KINDS = reference_builder.KINDS
-DIRECTIONS = reference_builder.DIRECTIONS
 MAX_TRAJECTORY_SAMPLES = 1_000_000
 
 SPIN_PERIOD = 0.02  # s between executor wake-ups (see main)
-TOPICS = {"trajectory": "reference_trajectory", "path": "reference_path", "goal": "goal_pose"}
 
 
 def _curve_names() -> list[str]:
@@ -143,8 +138,8 @@ def _goal_ok(x: Any) -> bool:
 def parameter_table() -> list[Param]:
     curves = ", ".join(_curve_names())
     return [
-        Param("reference_kind", "trajectory", "What to publish: trajectory, path or goal.",
-              "one of " + ", ".join(KINDS), one_of(*KINDS), read_only=False),
+        Param("reference_kind", ReferenceKind.TRAJECTORY.value, "What to publish: " + ", ".join(KIND_NAMES) + ".",
+              "one of " + ", ".join(KIND_NAMES), one_of(*KIND_NAMES), read_only=False),
         Param("curve", "sinusoid", "Built-in curve of the trajectory or path.", "one of " + curves, _curve_ok,
               read_only=False),
         Param("curve_params", "", "Curve parameters: a YAML/JSON mapping in one string, '' for the defaults.",
@@ -170,7 +165,7 @@ def check_values(table: Sequence[Param], values: Mapping[str, Any]) -> None:
         problem = check_value(p, values[p.name])
         if problem:
             raise ValueError(problem)
-    if values["reference_kind"] == "trajectory":
+    if values["reference_kind"] == ReferenceKind.TRAJECTORY:
         span = max(values["duration"] - values["start_time"], values["sample_period"])
         samples = int(math.ceil(span / values["sample_period"])) + 1
         if samples > MAX_TRAJECTORY_SAMPLES:
@@ -178,34 +173,28 @@ def check_values(table: Sequence[Param], values: Mapping[str, Any]) -> None:
                              f"at most {MAX_TRAJECTORY_SAMPLES} (raise sample_period or shorten duration)")
 
 
-def build(values: Mapping[str, Any]) -> tuple[Any, Any, str | None]:
-    """``(reference, message, spec)`` for validated parameter ``values``; ValueError when the curve
-    refuses. For a trajectory the message is the head of the table (its first
-    :data:`~car_control.reference_messages.HEAD_SAMPLES` nodes, exact) and ``spec`` the
-    ``reference_spec`` text describing the whole; both cost O(1) in the run's duration."""
-    kind = values["reference_kind"]
-    params = parse_curve_params(values["curve_params"])
-    start_ns = int(round(values["start_time"] * 1e9))
+def request_of(values: Mapping[str, Any]) -> ReferenceRequest:
+    """The reference request of validated parameter ``values`` (``curve_params`` parsed)."""
+    return ReferenceRequest(curve=values["curve"], params=parse_curve_params(values["curve_params"]),
+                            start_time=values["start_time"], direction=values["direction"], goal=values["goal"],
+                            wheelbase=values["wheelbase"], sample_period=values["sample_period"],
+                            duration=values["duration"])
+
+
+def build(values: Mapping[str, Any]) -> tuple[Any, list[tuple[str, Any]]]:
+    """``(reference, messages)`` for validated parameter ``values``: the reference of the kind, and
+    the ``(topic, message)`` pairs its row of the wire table packs, in publication order; ValueError
+    when the curve refuses. For a trajectory: the ``reference_spec`` describing the whole, then the
+    head of the table (its first :data:`~car_control.reference.spec.HEAD_SAMPLES` nodes, exact);
+    both cost O(1) in the run's duration."""
+    kind = ReferenceKind(values["reference_kind"])
+    request = request_of(values)
     try:
-        reference = reference_builder.build_reference(
-            kind, values["curve"], params, values["start_time"], values["direction"], values["goal"],
-            wheelbase=values["wheelbase"], sample_period=values["sample_period"], duration=values["duration"])
+        reference = build_from_request(kind, request)
     except ValueError as exc:
         raise ValueError(f"cannot build the {kind} reference from curve={values['curve']!r} "
                          f"curve_params={values['curve_params']!r}: {exc}") from None
-    if kind == "trajectory":
-        head = reference.window(0, HEAD_SAMPLES)
-        spec = trajectory_spec(values["curve"], params, values["start_time"], values["direction"],
-                               values["duration"], values["sample_period"], values["wheelbase"], reference, head)
-        return reference, trajectory_to_msg(head), spec
-    if kind == "path":
-        from car_control.curves import make_curve
-
-        # The same points build_path fits (reference_builder.path_points): the controller refits them.
-        shape = make_curve(values["curve"], params, values["direction"])
-        xs, ys = reference_builder.path_points(shape, values["duration"])
-        return reference, path_to_msg(xs, ys, start_ns), None
-    return reference, goal_to_msg(reference, start_ns), None
+    return reference, REFERENCE_WIRE[kind].encode(reference, request, int(round(values["start_time"] * 1e9)))
 
 
 def _yaml_string_argument(text: str) -> str:
@@ -213,7 +202,7 @@ def _yaml_string_argument(text: str) -> str:
     return json.dumps(text)
 
 
-def planner_arguments(reference_kind: str = "trajectory", curve: str = "", curve_params: Mapping[str, Any] | None = None,
+def planner_arguments(reference_kind: str = ReferenceKind.TRAJECTORY, curve: str = "", curve_params: Mapping[str, Any] | None = None,
                       start_time: float = 0.0, duration: float = 10.0, sample_period: float = 0.001,
                       direction: str = "forward", goal: Sequence[float] = (0.0, 0.0, 0.0),
                       wheelbase: float = 1.0, use_sim_time: bool = True) -> list[str]:
@@ -242,19 +231,19 @@ class PlannerNode(Node):
             self.declare_parameter(p.name, p.default, descriptors[p.name])
         self.values = {p.name: coerce(p, self.get_parameter(p.name).value) for p in self.table}
         check_values(self.table, self.values)
-        self.reference, self.message, self.spec = build(self.values)  # ValueError: refused at start-up
+        self.reference, self.messages = build(self.values)  # ValueError: refused at start-up
 
-        self.publishers_by_kind = {
-            "trajectory": self.create_publisher(MultiDOFJointTrajectory, TOPICS["trajectory"], LATCHED),
-            "path": self.create_publisher(Path, TOPICS["path"], LATCHED),
-            "goal": self.create_publisher(PoseStamped, TOPICS["goal"], LATCHED),
-        }
-        self.spec_pub = self.create_publisher(String, SPEC_TOPIC, LATCHED)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # Every topic of every kind of the table (the kind can change at run time).
+        self.publishers_by_topic = {}
+        for wire in REFERENCE_WIRE.values():
+            for topic, message_type in wire.publishes:
+                if topic not in self.publishers_by_topic:
+                    self.publishers_by_topic[topic] = self.create_publisher(message_type, topic, LATCHED)
+        self.diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, 10)
         self.publications = 0
         self.refusals = 0
         self.last_refusal = ""
-        self._pending: tuple[dict, Any, Any, str | None] | None = None
+        self._pending: tuple[dict, Any, list[tuple[str, Any]]] | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -275,7 +264,7 @@ class PlannerNode(Node):
             if not touched:
                 return SetParametersResult(successful=True)
             check_values(self.table, candidate)
-            reference, message, spec = build(candidate)
+            reference, messages = build(candidate)
         except ValueError as exc:
             self.refusals += 1
             self.last_refusal = str(exc)
@@ -285,49 +274,54 @@ class PlannerNode(Node):
             self.refusals += 1
             self.last_refusal = f"{type(exc).__name__}: {exc}"
             return SetParametersResult(successful=False, reason=self.last_refusal)
-        self._pending = (candidate, reference, message, spec)
+        self._pending = (candidate, reference, messages)
         return SetParametersResult(successful=True)
 
     def _after_set_parameters(self, params) -> None:
         if self._pending is None:
             return
-        self.values, self.reference, self.message, self.spec = self._pending
+        self.values, self.reference, self.messages = self._pending
         self._pending = None
         self.publish_reference()
 
     # -- publishing -------------------------------------------------------------------------------
+    @property
+    def kind(self) -> ReferenceKind:
+        return ReferenceKind(self.values["reference_kind"])
+
     def publish_reference(self) -> None:
-        kind = self.values["reference_kind"]
-        if self.spec is not None:   # first, so that a controller rarely sees the head alone
-            self.spec_pub.publish(String(data=self.spec))
-        self.publishers_by_kind[kind].publish(self.message)
+        """The kind's messages in order (a trajectory's spec first, so that a controller rarely
+        sees the head alone)."""
+        for topic, message in self.messages:
+            self.publishers_by_topic[topic].publish(message)
         self.publications += 1
-        self.get_logger().info(f"published {TOPICS[kind]}: {self._summary()}")
+        self.get_logger().info(f"published {REFERENCE_WIRE[self.kind].topic}: {self._summary()}")
         self.publish_diagnostics()
+
+    def _counts(self) -> dict[str, int]:
+        """Sizes of the published reference (the wire table's ``counts`` of its own message)."""
+        return REFERENCE_WIRE[self.kind].counts(self.reference, self.messages[-1][1])
 
     def _summary(self) -> str:
         v = self.values
-        if v["reference_kind"] == "goal":
-            return f"goal {list(v['goal'])}"
-        size = len(self.reference) if v["reference_kind"] == "trajectory" else len(self.message.poses)
-        points = "samples" if v["reference_kind"] == "trajectory" else "points"
-        return (f"{v['curve']} {parse_curve_params(v['curve_params'])} {v['direction']}, {size} {points}, "
+        row = REFERENCE_KINDS[self.kind]
+        if "curve" not in row.keys:
+            return f"{self.kind} {list(v[row.required])}"
+        size = ", ".join(f"{n} {name}" for name, n in list(self._counts().items())[:1])
+        return (f"{v['curve']} {parse_curve_params(v['curve_params'])} {v['direction']}, {size}, "
                 f"start {v['start_time']} s, duration {v['duration']} s")
 
     def publish_diagnostics(self) -> None:
         v = self.values
+        topic = REFERENCE_WIRE[self.kind].topic
         status = DiagnosticStatus(name="planner", hardware_id="car_like_robot")
         status.level = DiagnosticStatus.OK
-        status.message = f"publishing {TOPICS[v['reference_kind']]}: {self._summary()}"
+        status.message = f"publishing {topic}: {self._summary()}"
         kv = {name: (json.dumps(list(value)) if isinstance(value, (list, tuple)) else str(value))
               for name, value in v.items()}
-        kv.update(topic=TOPICS[v["reference_kind"]], publications=str(self.publications),
+        kv.update(topic=topic, publications=str(self.publications),
                   refusals=str(self.refusals), last_refusal=self.last_refusal)
-        if v["reference_kind"] == "trajectory":
-            kv["samples"] = str(len(self.reference))
-            kv["published_samples"] = str(len(self.message.points))
-        elif v["reference_kind"] == "path":
-            kv["points"] = str(len(self.message.poses))
+        kv.update({name: str(n) for name, n in self._counts().items()})
         status.values = [KeyValue(key=k, value=val) for k, val in kv.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from car_control.chained import chained_inputs_to_car, guarded_chained_state
-from car_control.reference_types import ReferenceKind
-from car_control.references import car_reference, chained_reference, tracking_errors
+from car_control.reference.flat_output import car_reference, chained_reference, tracking_errors
+from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Mapping, Sequence
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds, saturate_command, state_problem
-from car_control.reference_types import ReferenceKind
+from car_control.reference.kinds import ReferenceKind
 
 State = tuple[float, float, float, float]  # x (m), y (m), theta (rad), phi (rad)
 

@@ -38,8 +38,8 @@ from typing import Any
 
 from car_control.chained import STEERING_MARGIN, chained_inputs_to_car, clamp_steering, guarded_chained_state
 from car_control.chained_general import ChainedOutputMap, advance_integrator_chain
-from car_control.reference_types import ReferenceKind
-from car_control.references import car_reference, tracking_errors
+from car_control.reference.flat_output import car_reference, tracking_errors
+from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 
 

@@ -24,8 +24,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from car_control.path import PathTracker, path_chained, path_chained_inputs
-from car_control.reference_types import ReferenceKind
+from car_control.reference.kinds import ReferenceKind
+from car_control.reference.path_coordinates import PathTracker, path_chained, path_chained_inputs
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
 

@@ -34,8 +34,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from car_control.path import PathTracker, path_chained, path_chained_inputs
-from car_control.reference_types import Goal, ReferenceKind
+from car_control.reference.kinds import ReferenceKind
+from car_control.reference.path_coordinates import PathTracker, path_chained, path_chained_inputs
+from car_control.reference.types import Goal
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 from car_common.frames import to_frame
 

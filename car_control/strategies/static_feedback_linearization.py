@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from car_control.chained import STEERING_MARGIN, clamp_steering
-from car_control.reference_types import ReferenceKind
-from car_control.references import car_reference, tracking_errors
+from car_control.reference.flat_output import car_reference, tracking_errors
+from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
 

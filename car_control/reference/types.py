@@ -1,24 +1,19 @@
 """What a strategy is given to follow (pure data types).
 
-Three kinds of reference, as in the chapter's three motion tasks (Fig. 1):
+Three kinds of reference, as in the chapter's three motion tasks (Fig. 1); the kinds themselves and
+what each one is built from and travels as are in :mod:`car_control.reference.kinds`:
 
 - ``trajectory``: a time-parameterised flat output (x_d(t), y_d(t)) of the rear-axle midpoint,
-  with derivatives up to third order (Sect. 3.1). Any object with ``sample(t)`` works.
-- ``path``: a geometric path, see :mod:`car_control.path`.
-- ``goal``: a pose to park at (point stabilisation, Sect. 4).
+  with derivatives up to third order (Sect. 3.1). Any object with ``sample(t)`` works
+  (:class:`Trajectory`).
+- ``path``: a geometric path, see :mod:`car_control.reference.path`.
+- ``goal``: a pose to park at (point stabilisation, Sect. 4), a :class:`Goal`.
 """
 from __future__ import annotations
 
-import enum
 import math
 from dataclasses import dataclass
 from typing import Protocol
-
-
-class ReferenceKind(str, enum.Enum):
-    TRAJECTORY = "trajectory"
-    PATH = "path"
-    GOAL = "goal"
 
 
 @dataclass(frozen=True)

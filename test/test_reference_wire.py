@@ -7,10 +7,14 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from car_control import reference_messages as rm
-from car_control.reference_builder import build_reference, path_points
-from car_control.reference_types import Goal
-from car_control.references import SampledTrajectory
+from car_common.ros.messages import time_to_ns
+from car_control.nodes import reference_wire as wire
+from car_control.nodes import trajectory_wire as tw
+from car_control.reference import spec as ref_spec
+from car_control.reference.builder import path_points
+from car_control.reference.kinds import build_reference
+from car_control.reference.trajectory import SampledTrajectory
+from car_control.reference.types import Goal
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -33,10 +37,10 @@ def _trajectory(curve="sinusoid", direction="forward", start_time=0.5, duration=
 def test_trajectory_round_trip_is_lossless(curve, direction):
     lazy = _trajectory(curve, direction)
     traj = lazy.window(0, len(lazy))      # the table the lazy reference evaluates, whole
-    msg = rm.trajectory_to_msg(lazy)
+    msg = wire.trajectory_to_msg(lazy)
     assert msg.header.frame_id == "odom" and list(msg.joint_names) == ["base_link"]
-    assert rm.time_to_ns(msg.header.stamp) == traj.start_time_ns == 500_000_000
-    back, reason = rm.msg_to_trajectory(_wire(msg))
+    assert time_to_ns(msg.header.stamp) == traj.start_time_ns == 500_000_000
+    back, reason = wire.msg_to_trajectory(_wire(msg))
     assert reason == "" and isinstance(back, SampledTrajectory)
     assert np.array_equal(back.times_ns, traj.times_ns) and back.times_ns.dtype == np.int64
     assert back.start_time_ns == traj.start_time_ns
@@ -56,7 +60,7 @@ def test_trajectory_fields_are_packed_as_documented():
     traj = SampledTrajectory([0, 1_000_000, 2_500_000], [1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [0.1, 0.2, 0.3],
                              [7.0, 8.0, 9.0], [1.5, 2.5, 3.5], [0.01, 0.02, 0.03], [-1.0, -2.0, -3.0],
                              [-4.0, -5.0, -6.0], [0.5, 0.6, 0.7], start_time_ns=3_000_000_123)
-    msg = rm.trajectory_to_msg(traj)
+    msg = wire.trajectory_to_msg(traj)
     p = msg.points[2]
     assert (p.time_from_start.sec, p.time_from_start.nanosec) == (0, 2_500_000)
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (3, 123)
@@ -70,13 +74,13 @@ def test_trajectory_fields_are_packed_as_documented():
 def test_direction_rule_first_moving_sample():
     # heading opposite to the velocity at the first moving sample: backward
     theta = np.array([0.0, math.pi, math.pi])
-    assert rm.infer_direction(theta, np.array([0.0, 1.0, 1.0]), np.zeros(3)) == -1
-    assert rm.infer_direction(np.zeros(3), np.array([0.0, 1.0, -1.0]), np.zeros(3)) == 1
-    assert rm.infer_direction(np.zeros(3), np.zeros(3), np.zeros(3)) == 1  # never moves: forward
+    assert tw.infer_direction(theta, np.array([0.0, 1.0, 1.0]), np.zeros(3)) == -1
+    assert tw.infer_direction(np.zeros(3), np.array([0.0, 1.0, -1.0]), np.zeros(3)) == 1
+    assert tw.infer_direction(np.zeros(3), np.zeros(3), np.zeros(3)) == 1  # never moves: forward
 
 
 def _bad_trajectory_msgs():
-    base = rm.trajectory_to_msg(_trajectory(duration=0.505, period=0.001))
+    base = wire.trajectory_to_msg(_trajectory(duration=0.505, period=0.001))
     empty = MultiDOFJointTrajectory(joint_names=["base_link"])
     yield "empty", empty, "no points"
     m = _wire(base)
@@ -105,7 +109,7 @@ def _bad_trajectory_msgs():
 
 @pytest.mark.parametrize("label,msg,expected", list(_bad_trajectory_msgs()), ids=lambda v: v if isinstance(v, str) else "")
 def test_malformed_trajectory_refused_with_reason(label, msg, expected):
-    value, reason = rm.msg_to_trajectory(msg)
+    value, reason = wire.msg_to_trajectory(msg)
     assert value is None
     assert expected in reason, reason
 
@@ -116,67 +120,67 @@ def test_path_round_trip_and_rebuild_match_headless():
     headless = build_reference("path", "circle", {"radius": 2.0}, 0.0, "forward", wheelbase=1.0,
                                sample_period=0.001, duration=5.0)
     xs, ys = path_points(make_curve("circle", {"radius": 2.0}, "forward"), 5.0)
-    msg = rm.path_to_msg(xs, ys, stamp_ns=1_500_000_000)
+    msg = wire.path_to_msg(xs, ys, stamp_ns=1_500_000_000)
     assert msg.header.frame_id == "odom" and len(msg.poses) == len(xs)
     # pose yaw = tangent: the circle starts heading along +x
     q = msg.poses[0].pose.orientation
     assert abs(2 * math.atan2(q.z, q.w)) < 1e-2
-    points, reason = rm.msg_to_path_points(_wire(msg))
+    points, reason = wire.msg_to_path_points(_wire(msg))
     assert reason == "" and points == (xs, ys)  # bit-exact
-    path, reason = rm.msg_to_path(_wire(msg))
+    path, reason = wire.msg_to_path(_wire(msg))
     assert reason == ""
     for name in ("s", "x", "y", "theta", "c", "dc", "ddc"):
         assert getattr(path, name) == getattr(headless, name), name
 
 
 def test_malformed_path_refused():
-    assert rm.msg_to_path(Path())[1].startswith("path has 0 poses")
-    msg = rm.path_to_msg([0.0, 1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 0.0])
+    assert wire.msg_to_path(Path())[1].startswith("path has 0 poses")
+    msg = wire.path_to_msg([0.0, 1.0, 2.0, 3.0], [0.0, 0.0, 0.0, 0.0])
     msg.poses[2].pose.position.y = float("nan")
-    value, reason = rm.msg_to_path(msg)
+    value, reason = wire.msg_to_path(msg)
     assert value is None and "non-finite position at pose 2" in reason
     # a path the fitter refuses (all points the same) is refused with its reason, not raised
-    value, reason = rm.msg_to_path(rm.path_to_msg([1.0] * 8, [2.0] * 8))
+    value, reason = wire.msg_to_path(wire.path_to_msg([1.0] * 8, [2.0] * 8))
     assert value is None and reason.startswith("path refused: "), reason
 
 
 def test_goal_round_trip_and_refusals():
     goal = Goal(1.25, -2.5, 3.0)
-    msg = rm.goal_to_msg(goal, stamp_ns=42)
+    msg = wire.goal_to_msg(goal, stamp_ns=42)
     assert msg.header.frame_id == "odom" and msg.header.stamp.nanosec == 42
-    back, reason = rm.msg_to_goal(_wire(msg))
+    back, reason = wire.msg_to_goal(_wire(msg))
     assert reason == "" and (back.x, back.y) == (1.25, -2.5) and abs(back.theta - 3.0) < 1e-15
     bad = PoseStamped()
     bad.pose.orientation.w = 0.0
-    assert rm.msg_to_goal(bad) == (None, "zero quaternion")
-    bad = rm.goal_to_msg(goal)
+    assert wire.msg_to_goal(bad) == (None, "zero quaternion")
+    bad = wire.goal_to_msg(goal)
     bad.pose.position.x = float("nan")
-    assert rm.msg_to_goal(bad) == (None, "non-finite goal pose")
+    assert wire.msg_to_goal(bad) == (None, "non-finite goal pose")
 
 
 # --------------------------------------------------------------------------- serialized trajectories
 @pytest.mark.parametrize("frame_id", ["odom", "od", "map_0"])   # both alignments of the points
 def test_cdr_reader_reads_the_planner_layout_with_numpy_and_equals_the_message_reader(frame_id):
     traj = _trajectory("eight", "backward", duration=2.5)
-    data = serialize_message(rm.trajectory_to_msg(traj, frame_id=frame_id))
-    assert rm._fast_cdr_columns(data) is not None          # no Python object per point
-    fast, reason = rm.trajectory_arrays_from_cdr(data)
-    slow, reason_slow = rm.trajectory_arrays_from_msg(deserialize_message(data, MultiDOFJointTrajectory))
+    data = serialize_message(wire.trajectory_to_msg(traj, frame_id=frame_id))
+    assert tw._fast_cdr_columns(data) is not None          # no Python object per point
+    fast, reason = tw.trajectory_arrays_from_cdr(data)
+    slow, reason_slow = tw.trajectory_arrays_from_msg(deserialize_message(data, MultiDOFJointTrajectory))
     assert reason == reason_slow == ""
     assert fast.keys() == slow.keys()
     for key in fast:
         assert np.array_equal(fast[key], slow[key]), key
-    back, _ = rm.msg_to_trajectory(data)
-    via_objects, _ = rm.msg_to_trajectory(deserialize_message(data, MultiDOFJointTrajectory))
+    back, _ = wire.msg_to_trajectory(data)
+    via_objects, _ = wire.msg_to_trajectory(deserialize_message(data, MultiDOFJointTrajectory))
     assert back.sample(1.2345) == via_objects.sample(1.2345)
 
 
 @pytest.mark.parametrize("label,msg,expected", list(_bad_trajectory_msgs()),
                          ids=lambda v: v if isinstance(v, str) else "")
 def test_malformed_serialized_trajectory_refused_with_the_same_reason(label, msg, expected):
-    value, reason = rm.msg_to_trajectory(serialize_message(msg))
+    value, reason = wire.msg_to_trajectory(serialize_message(msg))
     assert value is None and expected in reason, reason
-    value, reason = rm.msg_to_trajectory(b"\x00\x01\x00\x00garbage")
+    value, reason = wire.msg_to_trajectory(b"\x00\x01\x00\x00garbage")
     assert value is None and "malformed trajectory" in reason
 
 
@@ -184,10 +188,10 @@ def test_a_big_serialized_trajectory_is_read_without_a_python_object_per_point()
     """Finding 7: rclpy's deserialization of a 30k-90k point trajectory blocked the controller for
     seconds; the planner's layout is now read with numpy views (the fast path is taken)."""
     traj = _trajectory("sinusoid", "forward", start_time=0.0, duration=100.0)     # 100k samples
-    data = serialize_message(rm.trajectory_to_msg(traj))
-    columns = rm._fast_cdr_columns(data)
+    data = serialize_message(wire.trajectory_to_msg(traj))
+    columns = tw._fast_cdr_columns(data)
     assert columns is not None and columns[0].size == 100_001
-    back, reason = rm.msg_to_trajectory(data)
+    back, reason = wire.msg_to_trajectory(data)
     assert reason == "" and len(back) == 100_001
     for t in (0.0, 12.3456, 99.9985):
         a, b = traj.sample(t), back.sample(t)
@@ -199,21 +203,21 @@ def test_spec_rebuilds_the_headless_trajectory_bit_for_bit():
     params = {"amplitude": 0.5, "angular_frequency": 2.0}
     ref = build_reference("trajectory", "sinusoid", params, 0.25, "backward", wheelbase=1.0,
                           sample_period=0.001, duration=600.0)
-    head = ref.window(0, rm.HEAD_SAMPLES)
-    text = rm.trajectory_spec("sinusoid", params, 0.25, "backward", 600.0, 0.001, 1.0, ref, head)
-    back, reason = rm.spec_to_trajectory(text)
+    head = ref.window(0, ref_spec.HEAD_SAMPLES)
+    text = ref_spec.trajectory_spec("sinusoid", params, 0.25, "backward", 600.0, 0.001, 1.0, ref, head)
+    back, reason = ref_spec.spec_to_trajectory(text)
     assert reason == "" and len(back) == len(ref) == 599_751
     for t in (0.0, 0.25, 0.2505, 100.0001, 599.9999, 600.0, 1e4):
         assert back.sample(t) == ref.sample(t)
-    received, _ = rm.msg_to_trajectory(serialize_message(rm.trajectory_to_msg(head)))
-    assert rm.is_head_of(received, back) and not rm.is_head_of(received, ref)   # ref has no spec
-    other, _ = rm.msg_to_trajectory(serialize_message(rm.trajectory_to_msg(ref.window(0, 100))))
-    assert not rm.is_head_of(other, back)
+    received, _ = wire.msg_to_trajectory(serialize_message(wire.trajectory_to_msg(head)))
+    assert ref_spec.is_head_of(received, back) and not ref_spec.is_head_of(received, ref)   # ref has no spec
+    other, _ = wire.msg_to_trajectory(serialize_message(wire.trajectory_to_msg(ref.window(0, 100))))
+    assert not ref_spec.is_head_of(other, back)
     # Same timing, another curve (re-parameterised planner): not the head of the spec in use.
     bigger = build_reference("trajectory", "sinusoid", {"amplitude": 0.7, "angular_frequency": 2.0}, 0.25,
                              "backward", wheelbase=1.0, sample_period=0.001, duration=600.0)
-    moved, _ = rm.msg_to_trajectory(serialize_message(rm.trajectory_to_msg(bigger.window(0, rm.HEAD_SAMPLES))))
-    assert not rm.is_head_of(moved, back)
+    moved, _ = wire.msg_to_trajectory(serialize_message(wire.trajectory_to_msg(bigger.window(0, ref_spec.HEAD_SAMPLES))))
+    assert not ref_spec.is_head_of(moved, back)
 
 
 def test_a_lazy_table_is_probed_for_the_workspace_and_finiteness():
@@ -237,18 +241,18 @@ def test_a_lazy_table_is_probed_for_the_workspace_and_finiteness():
     ('{"format": "car_like_robot/reference_spec/1", "kind": "trajectory", "curve": "line"}', "spec lacks"),
 ])
 def test_malformed_spec_refused_with_reason(text, expected):
-    value, reason = rm.spec_to_trajectory(text)
+    value, reason = ref_spec.spec_to_trajectory(text)
     assert value is None and expected in reason, reason
 
 
 def test_spec_with_bad_values_is_refused_not_raised():
     ref = build_reference("trajectory", "line", {}, wheelbase=1.0, sample_period=0.01, duration=1.0)
-    good = rm.trajectory_spec("line", {}, 0.0, "forward", 1.0, 0.01, 1.0, ref, ref.window(0, 10))
+    good = ref_spec.trajectory_spec("line", {}, 0.0, "forward", 1.0, 0.01, 1.0, ref, ref.window(0, 10))
     import json
 
     for key, value, expected in (("params", {"bogus": 1}, "bogus"), ("sample_period", -1.0, "sample_period"),
                                  ("samples", 7, "spec says 7 samples"), ("curve", "spiral", "spiral")):
         spec = json.loads(good)
         spec[key] = value
-        back, reason = rm.spec_to_trajectory(json.dumps(spec))
+        back, reason = ref_spec.spec_to_trajectory(json.dumps(spec))
         assert back is None and expected in reason, reason
