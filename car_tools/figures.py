@@ -8,6 +8,9 @@
 - ``states.png`` (goal runs): x, y and theta, phi (in the goal's frame) against time;
 - ``inputs.png``: v1 and v2 against time, with the feedforward (21), (24) when there is one.
 
+:data:`KIND_FIGURES` is the figures' part of the table of reference kinds (the kind's own panel;
+the motion and inputs figures are drawn for every run).
+
 Figures are cheap: each series is decimated to at most :data:`MAX_POINTS` points (keeping each
 bin's extremes), no ``tight_layout``; the Figure objects never touch pyplot's global state.
 """
@@ -15,9 +18,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from types import MappingProxyType
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+
+from car_control.reference.kinds import ReferenceKind, reference_kind
 
 MAX_POINTS = 1600
 DPI = 100
@@ -187,22 +193,47 @@ def plot_inputs(path: Path, arrays: Mapping[str, np.ndarray], feedforward: Mappi
                       title or "inputs", dashed)
 
 
-def write_figures(out_dir: Path, arrays: Mapping[str, np.ndarray], kind: str, wheelbase: float, title: str,
-                  ref_states: Mapping[str, np.ndarray] | None = None, err: Mapping[str, np.ndarray] | None = None,
-                  goal: Sequence[float] | None = None, path_xy: tuple[np.ndarray, np.ndarray] | None = None
-                  ) -> list[Path]:
-    """All figures of a run into ``out_dir``; returns their paths."""
+def _trajectory_panel(out_dir: Path, arrays: Mapping[str, np.ndarray], title: str,
+                      err: Mapping[str, np.ndarray] | None) -> Path | None:
+    if err is None:
+        return None
+    return plot_errors(out_dir / "errors.png", arrays["t"], err, f"{title}: errors (reference - actual)")
+
+
+def _goal_panel(out_dir: Path, arrays: Mapping[str, np.ndarray], title: str,
+                err: Mapping[str, np.ndarray] | None) -> Path | None:
+    return plot_states(out_dir / "states.png", arrays, f"{title}: state (goal frame)", err)
+
+
+def _path_panel(out_dir: Path, arrays: Mapping[str, np.ndarray], title: str,
+                err: Mapping[str, np.ndarray] | None) -> Path | None:
+    if err is None:
+        return None
+    return plot_path_errors(out_dir / "errors.png", arrays, err, f"{title}: path following (d, theta_p: Sect. 2.3)")
+
+
+#: The figures' part of the table of reference kinds: the kind's own panel
+#: ``(out_dir, arrays, title, err) -> file or None``.
+KIND_FIGURES: Mapping[ReferenceKind, Callable[[Path, Mapping[str, np.ndarray], str,
+                                               Mapping[str, np.ndarray] | None], Path | None]] = MappingProxyType({
+    ReferenceKind.TRAJECTORY: _trajectory_panel,
+    ReferenceKind.PATH: _path_panel,
+    ReferenceKind.GOAL: _goal_panel,
+})
+
+
+def write_figures(out_dir: Path, arrays: Mapping[str, np.ndarray], kind: ReferenceKind | str, wheelbase: float,
+                  title: str, ref_states: Mapping[str, np.ndarray] | None = None,
+                  err: Mapping[str, np.ndarray] | None = None, goal: Sequence[float] | None = None,
+                  path_xy: tuple[np.ndarray, np.ndarray] | None = None) -> list[Path]:
+    """All figures of a run into ``out_dir``: motion, the kind's panel (:data:`KIND_FIGURES`) and
+    inputs (with the feedforward of ``ref_states`` when given); returns their paths."""
     out_dir = Path(out_dir)
     files = []
     ref_xy = (ref_states["x"], ref_states["y"]) if ref_states is not None else path_xy
     files.append(plot_motion(out_dir / "motion.png", arrays, wheelbase, f"{title}: cartesian motion", ref_xy, goal))
-    if kind == "trajectory" and err is not None:
-        files.append(plot_errors(out_dir / "errors.png", arrays["t"], err, f"{title}: errors (reference - actual)"))
-    elif kind == "goal":
-        files.append(plot_states(out_dir / "states.png", arrays, f"{title}: state (goal frame)", err))
-    elif kind == "path" and err is not None:
-        files.append(plot_path_errors(out_dir / "errors.png", arrays, err, f"{title}: path following "
-                                      "(d, theta_p: Sect. 2.3)"))
-    files.append(plot_inputs(out_dir / "inputs.png", arrays, ref_states if kind == "trajectory" else None,
-                             f"{title}: inputs"))
+    panel = KIND_FIGURES[reference_kind(kind)](out_dir, arrays, title, err)
+    if panel is not None:
+        files.append(panel)
+    files.append(plot_inputs(out_dir / "inputs.png", arrays, ref_states, f"{title}: inputs"))
     return files

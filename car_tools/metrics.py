@@ -9,15 +9,23 @@ row k's state and applied over the following control period.
   inputs, and how far the inputs stay from the feedforward ``(v_d1, v_d2)`` once converged;
 - goals: errors in the goal's frame, final errors, times to enter tolerances, sign changes of v1;
 - paths: distance to the path.
+
+:data:`KIND_METRICS` is the tools' part of the table of reference kinds
+(:data:`car_control.reference.kinds.REFERENCE_KINDS`): for each kind, how a run is analysed (its
+metrics and the inputs of its figures, :func:`analyse_run`) and summed up in one line
+(:func:`summary_line`); the figures are keyed the same way in :data:`car_tools.figures.KIND_FIGURES`.
 """
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from car_common.frames import wrap_angle
+from car_control.reference.kinds import KIND_NAMES, ReferenceKind, reference_kind
 
 #: Cartesian error below which a tracking run counts as converged, m.
 CONVERGED_M = 0.01
@@ -156,7 +164,7 @@ def trajectory_metrics(arrays: Mapping[str, np.ndarray], ref: Mapping[str, np.nd
     t_conv = settle_time(t, err["cartesian"] < converged_m)
     after = (t >= t_conv) if t_conv is not None else np.zeros(t.size, dtype=bool)
     metrics: dict[str, Any] = {
-        "kind": "trajectory",
+        "kind": ReferenceKind.TRAJECTORY.value,
         "converged_below_m": converged_m,
         "time_to_converge": t_conv,
         "peak_error": {k: peak(t, err[k]) for k in ("x", "y", "theta", "phi", "cartesian")},
@@ -203,7 +211,7 @@ def goal_metrics(arrays: Mapping[str, np.ndarray], goal: Sequence[float]) -> dic
     changes = sign_changes(t, v1, threshold)
     moving = np.nonzero(np.abs(v1) > 1e-3)[0]
     return {
-        "kind": "goal",
+        "kind": ReferenceKind.GOAL.value,
         "goal": [float(v) for v in goal],
         "initial_error": {k: float(err[k][0]) for k in ("x", "y", "theta", "phi", "cartesian")},
         "final_error": {k: float(err[k][-1]) for k in ("x", "y", "theta", "phi", "cartesian")},
@@ -260,7 +268,7 @@ def path_metrics(arrays: Mapping[str, np.ndarray], path: Any, converged_m: float
     e = path_errors(arrays, path) if errors is None else errors
     d, theta_p = e["d"], e["theta_p"]
     return {
-        "kind": "path",
+        "kind": ReferenceKind.PATH.value,
         "converged_below_m": converged_m,
         "time_to_converge": settle_time(t, np.abs(d) < converged_m),
         "initial_distance": float(d[0]),
@@ -273,43 +281,107 @@ def path_metrics(arrays: Mapping[str, np.ndarray], path: Any, converged_m: float
     }
 
 
-# -- dispatch -----------------------------------------------------------------------------------
-def run_metrics(arrays: Mapping[str, np.ndarray], kind: str, reference: Any, wheelbase: float,
-                ref_states: Mapping[str, np.ndarray] | None = None) -> dict[str, Any]:
-    """The metrics of a run with a ``kind`` reference (trajectory | path | goal), JSON-friendly."""
-    kind = getattr(kind, "value", kind)
+def path_xy(path: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    """The points of a path reference (all segments of a path with cusps), for the figures."""
+    segments = getattr(path, "segments", None)
+    if segments is not None:
+        parts = [p for p in (path_xy(seg) for seg in segments) if p is not None]
+        if not parts:
+            return None
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    for xs, ys in (("xs", "ys"), ("x", "y")):
+        if hasattr(path, xs) and hasattr(path, ys):
+            return np.asarray(getattr(path, xs), dtype=float), np.asarray(getattr(path, ys), dtype=float)
+    return None
+
+
+# -- the table: what each kind of reference gives ------------------------------------------------
+def _goal_pose(reference: Any) -> tuple[float, float, float]:
+    return (reference.x, reference.y, reference.theta) if hasattr(reference, "theta") else tuple(reference)
+
+
+def _analyse_trajectory(arrays: Mapping[str, np.ndarray], reference: Any, wheelbase: float
+                        ) -> tuple[dict[str, Any], dict[str, Any]]:
+    ref = reference_states(reference, arrays["t"], wheelbase)
+    return trajectory_metrics(arrays, ref), {"ref_states": ref, "err": tracking_errors(arrays, ref)}
+
+
+def _analyse_goal(arrays: Mapping[str, np.ndarray], reference: Any, wheelbase: float
+                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+    goal = _goal_pose(reference)
+    return goal_metrics(arrays, goal), {"goal": goal, "err": goal_errors(arrays, goal)}
+
+
+def _analyse_path(arrays: Mapping[str, np.ndarray], reference: Any, wheelbase: float
+                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+    e = path_errors(arrays, reference)
+    return path_metrics(arrays, reference, errors=e), {"err": e, "path_xy": path_xy(reference)}
+
+
+def _f(v: Any, unit: str = "") -> str:
+    return "n/a" if v is None else f"{v:.3g}{unit}"
+
+
+def _summary_trajectory(metrics: Mapping[str, Any]) -> str:
+    fe = metrics["final_error"]
+    return (f"converged (<{metrics['converged_below_m']:g} m) at {_f(metrics['time_to_converge'], ' s')}, "
+            f"final error {_f(fe['cartesian'], ' m')} / theta {_f(fe['theta'], ' rad')}, "
+            f"max |v1| {_f(metrics['inputs']['max_abs_v1']['value'], ' m/s')}")
+
+
+def _summary_goal(metrics: Mapping[str, Any]) -> str:
+    fe = metrics["final_error"]
+    tol = metrics["tolerances"][0]
+    return (f"final error {_f(fe['cartesian'], ' m')}, theta {_f(fe['theta'], ' rad')}, phi {_f(fe['phi'], ' rad')}; "
+            f"within {tol['position_m']:g} m/{tol['angle_rad']:g} rad from {_f(tol['time_to_enter'], ' s')}; "
+            f"v1 sign changes {metrics['v1_sign_changes']['count']}")
+
+
+def _summary_path(metrics: Mapping[str, Any]) -> str:
+    return (f"final distance {_f(metrics['final_distance'], ' m')}, "
+            f"peak {_f(metrics['peak_distance']['value'], ' m')}, converged at {_f(metrics['time_to_converge'], ' s')}")
+
+
+@dataclass(frozen=True)
+class KindMetrics:
+    """What the tools derive from a run with one kind of reference.
+
+    ``analyse(arrays, reference, wheelbase)``: ``(metrics, figure inputs)``, the metrics carrying
+    ``kind``, the figure inputs those :func:`car_tools.figures.write_figures` takes (``ref_states``,
+    ``err``, ``goal``, ``path_xy``); ``summary(metrics)``: one line for the terminal.
+    """
+
+    analyse: Callable[[Mapping[str, np.ndarray], Any, float], tuple[dict[str, Any], dict[str, Any]]]
+    summary: Callable[[Mapping[str, Any]], str]
+
+
+#: The tools' part of the table of reference kinds: metrics.
+KIND_METRICS: Mapping[ReferenceKind, KindMetrics] = MappingProxyType({
+    ReferenceKind.TRAJECTORY: KindMetrics(_analyse_trajectory, _summary_trajectory),
+    ReferenceKind.PATH: KindMetrics(_analyse_path, _summary_path),
+    ReferenceKind.GOAL: KindMetrics(_analyse_goal, _summary_goal),
+})
+
+
+def analyse_run(arrays: Mapping[str, np.ndarray], kind: Any, reference: Any, wheelbase: float
+                ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(metrics, figure inputs)`` of a run with a ``kind`` reference: the metrics JSON-friendly
+    (with the run's duration and rows), the figure inputs with ``kind`` and ``wheelbase``."""
+    kind = reference_kind(kind)
     t = arrays["t"]
     common = {"duration": float(t[-1] - t[0]) if t.size else 0.0, "rows": int(t.size)}
-    if kind == "trajectory":
-        ref = ref_states if ref_states is not None else reference_states(reference, t, wheelbase)
-        m = trajectory_metrics(arrays, ref)
-    elif kind == "goal":
-        goal = (reference.x, reference.y, reference.theta) if hasattr(reference, "theta") else tuple(reference)
-        m = goal_metrics(arrays, goal)
-    elif kind == "path":
-        m = path_metrics(arrays, reference)
-    else:
-        raise ValueError(f"reference kind must be trajectory, path or goal, got {kind!r}")
-    return json_safe({**common, **m})
+    m, plot = KIND_METRICS[kind].analyse(arrays, reference, wheelbase)
+    return json_safe({**common, **m}), {"kind": kind, "wheelbase": wheelbase, **plot}
+
+
+def run_metrics(arrays: Mapping[str, np.ndarray], kind: Any, reference: Any, wheelbase: float) -> dict[str, Any]:
+    """The metrics of a run with a ``kind`` reference (a :class:`ReferenceKind` or its name), JSON-friendly."""
+    return analyse_run(arrays, kind, reference, wheelbase)[0]
 
 
 def summary_line(metrics: Mapping[str, Any]) -> str:
-    """One line for the terminal."""
-    def f(v: Any, unit: str = "") -> str:
-        return "n/a" if v is None else f"{v:.3g}{unit}"
+    """One line for the terminal (the kind's ``summary``; "no metrics" without a kind)."""
     kind = metrics.get("kind")
-    if kind == "trajectory":
-        fe = metrics["final_error"]
-        return (f"converged (<{metrics['converged_below_m']:g} m) at {f(metrics['time_to_converge'], ' s')}, "
-                f"final error {f(fe['cartesian'], ' m')} / theta {f(fe['theta'], ' rad')}, "
-                f"max |v1| {f(metrics['inputs']['max_abs_v1']['value'], ' m/s')}")
-    if kind == "goal":
-        fe = metrics["final_error"]
-        tol = metrics["tolerances"][0]
-        return (f"final error {f(fe['cartesian'], ' m')}, theta {f(fe['theta'], ' rad')}, phi {f(fe['phi'], ' rad')}; "
-                f"within {tol['position_m']:g} m/{tol['angle_rad']:g} rad from {f(tol['time_to_enter'], ' s')}; "
-                f"v1 sign changes {metrics['v1_sign_changes']['count']}")
-    if kind == "path":
-        return (f"final distance {f(metrics['final_distance'], ' m')}, peak {f(metrics['peak_distance']['value'], ' m')}, "
-                f"converged at {f(metrics['time_to_converge'], ' s')}")
-    return "no metrics"
+    if kind not in KIND_NAMES:
+        return "no metrics"
+    return KIND_METRICS[ReferenceKind(kind)].summary(metrics)

@@ -97,36 +97,7 @@ def analyse(arrays: Mapping[str, np.ndarray], scenario: Any, reference: Any
         m = M.json_safe({"duration": float(t[-1] - t[0]), "rows": int(t.size), "kind": None,
                          "inputs": M.input_summary(arrays)})
         return m, {"kind": None}
-    kind = scenario.reference.kind
-    wheelbase = scenario.vehicle.wheelbase
-    plot: dict[str, Any] = {"kind": kind, "wheelbase": wheelbase}
-    if kind == "trajectory":
-        ref = M.reference_states(reference, t, wheelbase)
-        m = M.run_metrics(arrays, kind, reference, wheelbase, ref_states=ref)
-        plot.update(ref_states=ref, err=M.tracking_errors(arrays, ref))
-    elif kind == "goal":
-        m = M.run_metrics(arrays, kind, reference, wheelbase)
-        goal = (reference.x, reference.y, reference.theta)
-        plot.update(goal=goal, err=M.goal_errors(arrays, goal))
-    else:
-        e = M.path_errors(arrays, reference)
-        m = M.json_safe({"duration": float(t[-1] - t[0]), "rows": int(t.size),
-                         **M.path_metrics(arrays, reference, errors=e)})
-        plot.update(err=e, path_xy=_path_xy(reference))
-    return m, plot
-
-
-def _path_xy(path: Any) -> tuple[np.ndarray, np.ndarray] | None:
-    segments = getattr(path, "segments", None)
-    if segments is not None:
-        parts = [p for p in (_path_xy(seg) for seg in segments) if p is not None]
-        if not parts:
-            return None
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-    for xs, ys in (("xs", "ys"), ("x", "y")):
-        if hasattr(path, xs) and hasattr(path, ys):
-            return np.asarray(getattr(path, xs), dtype=float), np.asarray(getattr(path, ys), dtype=float)
-    return None
+    return M.analyse_run(arrays, scenario.reference.kind, reference, scenario.vehicle.wheelbase)
 
 
 def write_run_outputs(out_dir: Path, arrays: Mapping[str, Any], scenario: Any, reference: Any = None, *,

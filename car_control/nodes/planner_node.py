@@ -202,7 +202,8 @@ def _yaml_string_argument(text: str) -> str:
     return json.dumps(text)
 
 
-def planner_arguments(reference_kind: str = ReferenceKind.TRAJECTORY, curve: str = "", curve_params: Mapping[str, Any] | None = None,
+def planner_arguments(reference_kind: str = ReferenceKind.TRAJECTORY, curve: str = "",
+                      curve_params: Mapping[str, Any] | None = None,
                       start_time: float = 0.0, duration: float = 10.0, sample_period: float = 0.001,
                       direction: str = "forward", goal: Sequence[float] = (0.0, 0.0, 0.0),
                       wheelbase: float = 1.0, use_sim_time: bool = True) -> list[str]:

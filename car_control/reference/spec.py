@@ -38,7 +38,8 @@ def trajectory_spec(curve: str, params: Any, start_time: float, direction: str, 
     wheelbase=, sample_period=, duration=)`` (``reference``, a ``CurveTrajectory``), whose first
     nodes ``head`` go on ``reference_trajectory``. Floats are written with ``repr`` (exact)."""
     return json.dumps({
-        "format": SPEC_FORMAT, "kind": ReferenceKind.TRAJECTORY.value, "curve": str(curve), "params": dict(params or {}),
+        "format": SPEC_FORMAT, "kind": ReferenceKind.TRAJECTORY.value, "curve": str(curve),
+        "params": dict(params or {}),
         "start_time": float(start_time), "direction": str(direction), "duration": float(duration),
         "sample_period": float(sample_period), "wheelbase": float(wheelbase),
         "samples": len(reference), "start_time_ns": int(reference.start_time_ns),
