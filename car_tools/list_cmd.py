@@ -7,7 +7,8 @@ import dataclasses
 
 from car_control.strategies import strategy_class, strategy_names
 from car_control.strategies.base import describe_range
-from car_tools.scenario import find_scenario, scenario_names, settable_keys
+from car_tools.scenario import find_scenario, scenario_names
+from car_tools.scenario_schema import settable_keys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

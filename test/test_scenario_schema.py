@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from car_tools import cli
-from car_tools import scenario as S
+from car_tools import scenario_schema as S
 from car_tools.scenario import apply_overrides, find_scenario, load_scenario, parse_scenario
 
 BASE = yaml.safe_load(find_scenario("default").read_text())
