@@ -20,15 +20,21 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
+from car_common import contract
+from car_control.nodes.reference_wire import REFERENCE_WIRE
 from car_tools.placement import describe as describe_placement
 from car_tools.placement import plan as plan_placement
 from car_tools.processes import ProcessGroup, ros_environment
+from car_tools.ros_graph import DISCOVERY_S, GRAPH_CHECK_S, other_simulator, refusal, second_simulator
 from car_tools.scenario import Scenario
 
-RECORDED_TOPICS = ["odom", "joint_states", "drive_cmd", "/clock", "/diagnostics", "reference_spec",
-                   "reference_trajectory", "reference_path", "goal_pose", "cmd_vel", "initialpose"]
+#: What the recorder keeps: the world's and the decisions' topics, and every reference topic of the
+#: table of kinds (what the planner publishes for each kind, car_control.nodes.reference_wire).
+RECORDED_TOPICS = [contract.ODOM, contract.JOINT_STATES, contract.DRIVE_CMD, contract.CLOCK, contract.DIAGNOSTICS,
+                   *[topic for wire in REFERENCE_WIRE.values() for topic, _ in wire.publishes],
+                   contract.CMD_VEL, contract.INITIAL_POSE]
 
 
 def _p(name: str, value: Any) -> list[str]:
@@ -90,66 +96,6 @@ def _progress(clock_ns: int | None, total: float, started: float) -> str:
     wall = time.monotonic() - started
     return f"sim time {t:7.2f} / {total:.2f} s  ({100 * t / total:5.1f} %, {t / wall if wall > 0 else 0:.2f}x real time)"
 
-
-#: Node names of this package: one of them already on the domain means another run is there.
-OWN_NODES = ("simulator", "controller", "planner", "recorder")
-#: Topics only a running simulator (or a bag being played) publishes.
-SIMULATOR_TOPICS = ("odom", "/clock", "drive_cmd")
-#: How long ``car run`` listens to the domain before it starts any node, s.
-GRAPH_CHECK_S = 1.0
-#: How long, in all, it listens before it starts its simulator, s: a new DDS participant can take
-#: up to Fast DDS's announcement period (3 s) to discover one already running (measured 0-1.7 s
-#: on the loaded 2-core machine, issue 9). The recorder, planner and controller start meanwhile
-#: (none of them publishes odom or /clock), so this costs little beyond their own start-up.
-DISCOVERY_S = 3.0
-_UNKNOWN = "_NODE_NAME_UNKNOWN_"
-
-
-def other_simulator(node: Any, seconds: float = GRAPH_CHECK_S, names: Sequence[str] = OWN_NODES,
-                    topics: Sequence[str] = SIMULATOR_TOPICS, exclude: Sequence[str] = ()) -> str | None:
-    """What of another run is on ``node``'s domain (a node called one of ``names``, or a publisher
-    of one of ``topics``; nodes in ``exclude`` are ours), listening up to ``seconds`` for
-    discovery; None if nothing. A publisher found before its node's name is known is waited on
-    (up to 1 s) to name it."""
-    deadline = time.monotonic() + seconds
-    found = None
-    while True:
-        found = _graph_intruders(node, names, topics, exclude) or found
-        if found and _UNKNOWN not in found:
-            return found
-        if time.monotonic() >= deadline + (1.0 if found else 0.0):
-            return found
-        time.sleep(0.1)
-
-
-def _graph_intruders(node: Any, names: Sequence[str], topics: Sequence[str], exclude: Sequence[str]) -> str | None:
-    ours = {node.get_fully_qualified_name(), *exclude}
-    nodes = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()
-                   if n in names and f"{ns.rstrip('/')}/{n}" not in ours)
-    publishers: dict[str, set[str]] = {}
-    for topic, _ in node.get_topic_names_and_types():
-        if not any(topic == t or topic.endswith("/" + t.lstrip("/")) for t in topics):
-            continue
-        for info in node.get_publishers_info_by_topic(topic):
-            who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
-            if who not in ours:
-                publishers.setdefault(who, set()).add(topic)
-    if not nodes and not publishers:
-        return None
-    parts = [f"node {who} publishes {', '.join(sorted(publishers[who]))}" for who in sorted(publishers)]
-    parts += [f"node {who} is running" for who in nodes if who not in publishers]
-    return "; ".join(parts)
-
-
-def _second_simulator(node: Any) -> str | None:
-    """The nodes named simulator when there is more than ours (one started during the run), else None."""
-    found = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces() if n == "simulator")
-    return ", ".join(found) if len(found) > 1 else None
-
-
-def _refusal(env: Mapping[str, str], intruder: str) -> ValueError:
-    return ValueError(f"another simulator is on ROS_DOMAIN_ID {env.get('ROS_DOMAIN_ID', '0')} ({intruder}): "
-                      "stop it, or run on a free domain with --domain-id N")
 
 
 def _remove_own_outputs(*paths: Path) -> None:
@@ -267,7 +213,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         check_s = DISCOVERY_S if check_s is None else float(check_s)
         intruder = other_simulator(node, min(GRAPH_CHECK_S, check_s)) if check_s > 0 else None
         if intruder:
-            raise _refusal(env, intruder)
+            raise refusal(env, intruder)
         if not quiet:
             print(f"[car run] {mode}; {describe_placement(placement)}", file=sys.stderr, flush=True)
         last: dict[str, Any] = {"clock": None, "controller_reference": None}
@@ -295,7 +241,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
             if intruder:
                 procs.stop_all()
                 _remove_own_outputs(bag_dir, log_dir)
-                raise _refusal(env, intruder)
+                raise refusal(env, intruder)
             if mode == "realtime":
                 # Realtime does not wait for anyone: start the clock only once the controller holds
                 # its reference, so the run is the scenario's and not a standstill before it.
@@ -310,7 +256,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                     break
                 now = time.monotonic()
                 if now >= next_graph_check:
-                    joined = _second_simulator(node)
+                    joined = second_simulator(node)
                     if joined:
                         failure = {"node": None, "joined": joined}
                         break
