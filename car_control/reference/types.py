@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol, TypeAlias, Union
+
+if TYPE_CHECKING:  # for the aliases only: the path module needs numpy
+    from car_control.reference.path import PathSequence, SampledPath
 
 
 @dataclass(frozen=True)
@@ -60,3 +63,10 @@ class Goal:
 
     def is_finite(self) -> bool:
         return all(math.isfinite(v) for v in (self.x, self.y, self.theta))
+
+
+#: A path reference (kind path): one smooth segment, or segments split at cusps.
+PathReference: TypeAlias = Union["SampledPath", "PathSequence"]
+#: What a strategy is given to follow, by kind: a :class:`Trajectory` (trajectory), a
+#: :data:`PathReference` (path) or a :class:`Goal` (goal).
+Reference: TypeAlias = Union[Trajectory, PathReference, Goal]

@@ -27,6 +27,7 @@ from typing import Any, ClassVar, Mapping, Sequence
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds, saturate_command, state_problem
 from car_control.reference.kinds import ReferenceKind
+from car_control.reference.types import Reference
 
 State = tuple[float, float, float, float]  # x (m), y (m), theta (rad), phi (rad)
 
@@ -156,10 +157,11 @@ class Strategy(ABC):
         """Forget any internal state; the next command starts the law afresh."""
 
     @abstractmethod
-    def command(self, t: float, state: State, reference: Any) -> StrategyOutput:
-        """The command at sim time ``t`` (s) for measured ``state`` and ``reference``."""
+    def command(self, t: float, state: State, reference: Reference) -> StrategyOutput:
+        """The command at sim time ``t`` (s) for measured ``state`` and ``reference`` (of the
+        strategy's :attr:`reference_kind`: a trajectory, a path or a goal)."""
 
-    def safe_command(self, t: float, state: State, reference: Any,
+    def safe_command(self, t: float, state: State, reference: Reference,
                      bounds: Bounds = DEFAULT_BOUNDS) -> StrategyOutput:
         """:meth:`command` behind the input guard: always finite and within ``bounds``.
 
