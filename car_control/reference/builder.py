@@ -75,10 +75,9 @@ def build_goal(request: ReferenceRequest) -> Goal:
     return Goal(*values)
 
 
-def curve_of(request: ReferenceRequest, kind: str) -> Any:
-    """The curve a ``kind`` reference follows (checked: a curve is named, the start time is finite)."""
-    if not request.curve:
-        raise ValueError(f"reference.curve is required for a {kind} reference")
+def curve_of(request: ReferenceRequest) -> Any:
+    """The curve a trajectory or path follows (the table checks that one is named; the start time
+    must be finite)."""
     if not math.isfinite(request.start_time):
         raise ValueError(f"reference.start_time must be finite, got {request.start_time!r}")
     from car_control.curves import make_curve  # imported here: goal runs need no curves
@@ -89,7 +88,7 @@ def curve_of(request: ReferenceRequest, kind: str) -> Any:
 def build_trajectory(request: ReferenceRequest) -> Any:
     """The lazy table of the curve, covering the whole run: from the curve's start to the end of
     the run (at least one period); its nodes are computed in bounded chunks as they are sampled."""
-    shape = curve_of(request, "trajectory")
+    shape = curve_of(request)
     from car_control.reference.curve_trajectory import CurveTrajectory
 
     span = max(request.duration - float(request.start_time), request.sample_period)
@@ -98,12 +97,12 @@ def build_trajectory(request: ReferenceRequest) -> Any:
 
 def build_path_reference(request: ReferenceRequest) -> Any:
     """The path through the points of the curve over the run (:func:`build_path`)."""
-    return build_path(curve_of(request, "path"), request.duration)
+    return build_path(curve_of(request), request.duration)
 
 
 def path_points_of(request: ReferenceRequest) -> tuple[list[float], list[float]]:
     """The points :func:`build_path_reference` fits (what the planner puts on ``reference_path``)."""
-    return path_points(curve_of(request, "path"), request.duration)
+    return path_points(curve_of(request), request.duration)
 
 
 

@@ -88,9 +88,12 @@ def build_reference(kind: Any, curve: str = "", params: Mapping[str, Any] | None
 
 
 def build_from_request(kind: Any, request: ReferenceRequest) -> Any:
-    """The reference of ``kind`` built from ``request``: the shared checks, then the kind's builder."""
+    """The reference of ``kind`` built from ``request``: the shared checks, the kind's required key
+    given, then the kind's builder."""
     row = REFERENCE_KINDS[reference_kind(kind)]
     check_request(request)
+    if not getattr(request, row.required):
+        raise ValueError(f"reference.{row.required} is required for a {row.kind} reference")
     return row.build(request)
 
 
