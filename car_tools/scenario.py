@@ -149,9 +149,9 @@ def parse_scenario(data: Any, default_name: str = "scenario") -> Scenario:
     else:
         initial = clean["initial_state"]
     ref = clean["reference"]
-    reference = ReferenceSpec(kind=ReferenceKind(ref["kind"]), curve=ref.get("curve", ""), params=dict(ref.get("params", {})),
-                              start_time=ref.get("start_time", 0.0), direction=ref.get("direction", "forward"),
-                              goal=ref.get("goal", (0.0, 0.0, 0.0)))
+    reference = ReferenceSpec(kind=ReferenceKind(ref["kind"]), curve=ref.get("curve", ""),
+                              params=dict(ref.get("params", {})), start_time=ref.get("start_time", 0.0),
+                              direction=ref.get("direction", "forward"), goal=ref.get("goal", (0.0, 0.0, 0.0)))
     strat = clean["strategy"]
     strategy = StrategySpec(name=strat["name"], gains=dict(strat["gains"]))
     _check_within_bounds(initial, "initial_chained" in clean, reference, vehicle.wheelbase, clean)

@@ -12,9 +12,11 @@ message types and codecs in :data:`car_control.nodes.reference_wire.REFERENCE_WI
 and figures in :data:`car_tools.metrics.KIND_METRICS` and :data:`car_tools.figures.KIND_FIGURES`.
 ``test/test_reference_kinds.py`` checks that every kind has a row in each.
 
-Adding a kind: a member here and its row (with a builder), its topic in
-:mod:`car_common.contract`, its codec row in :mod:`car_control.nodes.reference_wire`, its metrics row
-in :mod:`car_tools.metrics` (and a figure row in :mod:`car_tools.figures`).
+Adding a kind: a member and its row here (a builder beside the others in
+:mod:`car_control.reference.builder`), its topic name in :mod:`car_common.contract`, its codec row
+in :mod:`car_control.nodes.reference_wire`, its metrics row in :mod:`car_tools.metrics` and its
+figure row in :mod:`car_tools.figures`; the controller node still has one receive callback per kind
+(``on_reference`` beside its subscriptions). The test names any part left out.
 """
 from __future__ import annotations
 
