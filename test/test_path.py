@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from car_control.reference.path import PathSequence, SampledPath, find_cusps
-from car_control.reference.path_coordinates import (PathTracker, path_alphas, path_chained, path_chained_inputs, path_kinematics, to_path_coordinates, x2_partials)
+from car_control.reference.path_coordinates import (PathTracker, path_alphas, path_chained, path_chained_inputs,
+                                                    path_kinematics, to_path_coordinates, x2_partials)
 from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle, VehicleConfig
 
@@ -83,6 +84,19 @@ def test_projection_on_circle(r, a):
     assert math.remainder(theta_t - (a + math.pi / 2), 2 * math.pi) == pytest.approx(0.0, abs=1e-6)
     assert c == pytest.approx(0.2, abs=1e-6)
 
+
+
+def test_projection_names_the_path_tangent_not_the_relative_heading():
+    """project gives the path's tangent angle theta_t (by name); theta_p = theta - theta_t is the
+    car's heading relative to it, which to_path_coordinates computes."""
+    path = circle()
+    p = path.project(6.0 * math.cos(0.3), 6.0 * math.sin(0.3))
+    assert p._fields == ("s", "d", "theta_t", "c", "dc")
+    assert p.theta_t == path.locate(6.0 * math.cos(0.3), 6.0 * math.sin(0.3))[2]
+    car_heading = 0.3 + math.pi / 2 + 0.25                 # 0.25 rad to the left of the tangent
+    pc = to_path_coordinates((6.0 * math.cos(0.3), 6.0 * math.sin(0.3), car_heading, 0.0), path)
+    assert pc.theta_p == pytest.approx(0.25, abs=1e-6)
+    assert pc.theta_p == pytest.approx(math.remainder(car_heading - p.theta_t, 2 * math.pi), abs=1e-12)
 
 def test_projection_on_line_and_beyond_its_ends():
     psi = 0.7
