@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from car_control.reference_types import FlatOutputSample
+from car_control.reference.types import FlatOutputSample
 
 REL = 1e-9      # exact maths
 FD_REL = 1e-6   # central finite differences

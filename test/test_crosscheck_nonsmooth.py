@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from car_control.reference_types import Goal
+from car_control.reference.types import Goal
 from car_control.strategies import make_strategy
 from car_control.strategies.nonsmooth_time_varying import BacksteppingLaw, sampled_gain
 from crosscheck_maths import (

@@ -9,14 +9,15 @@ import math
 
 import numpy as np
 
-from car_control import path as pth
+from car_control.reference import path_coordinates as pth
+from car_control.reference.path import SampledPath
 from car_control.strategies import make_strategy
 from crosscheck_maths import FD_REL, assert_close, ref_alphas, ref_path_x2
 
 
 def circle_path(R, ds=0.01, turns=1.0):
     s = np.arange(0.0, 2 * math.pi * R * turns + ds / 2, ds)
-    return pth.SampledPath(s, R * np.sin(s / R), R * (1 - np.cos(s / R)), s / R, np.full_like(s, 1 / R),
+    return SampledPath(s, R * np.sin(s / R), R * (1 - np.cos(s / R)), s / R, np.full_like(s, 1 / R),
                            np.zeros_like(s), np.zeros_like(s))
 
 

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from car_control import path as pth
+from car_control.reference import path_coordinates as pth
 from crosscheck_maths import FD_REL, N_RANDOM, assert_close, lie, ref_alphas, ref_path_chained
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from car_control import chained as ch
-from car_control import references as refs
+from car_control.reference import flat_output as refs
 from crosscheck_maths import (
     FD_REL,
     Flat,

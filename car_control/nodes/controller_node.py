@@ -43,8 +43,8 @@ node exit with code 2 and the message. A strategy whose module fails to import i
 Topics: subscribes ``odom``, ``joint_states`` (reliable, volatile, depth 100) and, latched
 (reliable, TRANSIENT_LOCAL, depth 1), ``reference_trajectory``, ``reference_path``, ``goal_pose``
 (all three always; the active strategy's ``reference_kind`` picks one; messages are rebuilt into
-``SampledTrajectory`` / ``reference_builder.path_from_points`` / ``Goal`` exactly as the headless builder makes
-them, see :mod:`car_control.reference_messages`), and ``reference_spec`` (std_msgs/String, latched): a
+``SampledTrajectory`` / ``reference.builder.path_from_points`` / ``Goal`` exactly as the headless builder makes
+them, see :mod:`car_control.nodes.reference_wire`), and ``reference_spec`` (std_msgs/String, latched): a
 planner's description of its trajectory, from which the controller builds the same lazy
 ``CurveTrajectory`` the headless runner samples (O(1), bounded memory); it replaces a trajectory
 received before, and the planner's head of the table on ``reference_trajectory`` is then ignored.
@@ -68,7 +68,7 @@ without a reference is held (not answered) for up to ``reference_timeout`` WALL 
 latched reference arriving a moment after the simulator's first state does not change the run
 (deterministic start); after that, zero commands. Our planner publishes a trajectory as its
 ``reference_spec`` (the whole reference, rebuilt exactly as headless builds it) plus a bounded head
-on ``reference_trajectory`` (:mod:`car_control.reference_messages`); while only the head has
+on ``reference_trajectory`` (:mod:`car_control.nodes.reference_wire`); while only the head has
 arrived and a ``reference_spec`` publisher is on the graph, a state is held the same way, so no
 state is answered from the head (whose end may lie before the state's time); after
 ``reference_timeout`` the head is used (``answered_from_head``). A trajectory is stale once
@@ -124,12 +124,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_common.bounds import WORKSPACE_BOUND, Bounds, pose_problem, reference_points_problem, state_problem
-from car_control.reference_messages import (SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path, msg_to_trajectory,
-                                            spec_to_trajectory)
-from car_control.reference_types import ReferenceKind
+from car_common.contract import REFERENCE_SPEC as SPEC_TOPIC
+from car_control.nodes.reference_wire import REFERENCE_WIRE, msg_to_goal, msg_to_path, msg_to_trajectory
+from car_control.reference.kinds import REFERENCE_KINDS, ReferenceKind
+from car_control.reference.spec import is_head_of, spec_to_trajectory
 from car_common.ros.startup import create_node, freeze_heap
 from car_common.frames import quaternion_to_yaw
 from car_common.bounds import bounds_from
@@ -148,8 +148,7 @@ STAMP_RESTART_NS = 1_000_000_000  # realtime: a state this much older than the n
 DIAGNOSTICS_PERIOD = 0.5    # s of wall time
 HOUSEKEEPING_PERIOD = 0.05  # s of wall time (expiry of a held lockstep state)
 
-REFERENCE_TOPICS = {ReferenceKind.TRAJECTORY: "reference_trajectory", ReferenceKind.PATH: "reference_path",
-                    ReferenceKind.GOAL: "goal_pose"}
+REFERENCE_TOPICS = {kind: row.topic for kind, row in REFERENCE_KINDS.items()}  # the table of reference kinds
 
 # --------------------------------------------------------------------------- the node
 class ControllerNode(Node):
@@ -197,14 +196,15 @@ class ControllerNode(Node):
         # Raw: the hot path reads stamp, pose and steering straight from the CDR (car_common.ros.state_wire).
         self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, STATE_QOS, raw=True)
         self.js_sub = self.create_subscription(JointState, "joint_states", self._on_joint_states, STATE_QOS, raw=True)
-        # The spec first (a planner's spec usually arrives before its head then). Raw: a big
-        # trajectory is read with numpy views (reference_messages.trajectory_arrays_from_cdr), not
-        # deserialized into Python point objects (seconds for 30k points).
+        # The spec first (a planner's spec usually arrives before its head then). Then one
+        # subscription per kind of the table (car_control.nodes.reference_wire); raw where the
+        # decoder reads the CDR: a big trajectory is read with numpy views
+        # (trajectory_wire.trajectory_arrays_from_cdr), not deserialized into Python point objects.
         self.create_subscription(String, SPEC_TOPIC, self._on_spec, LATCHED)
-        self.create_subscription(MultiDOFJointTrajectory, REFERENCE_TOPICS[ReferenceKind.TRAJECTORY],
-                                 self._on_trajectory, LATCHED, raw=True)
-        self.create_subscription(Path, REFERENCE_TOPICS[ReferenceKind.PATH], self._on_path, LATCHED)
-        self.create_subscription(PoseStamped, REFERENCE_TOPICS[ReferenceKind.GOAL], self._on_goal, LATCHED)
+        on_reference = {ReferenceKind.TRAJECTORY: self._on_trajectory, ReferenceKind.PATH: self._on_path,
+                        ReferenceKind.GOAL: self._on_goal}
+        for kind, wire in REFERENCE_WIRE.items():
+            self.create_subscription(wire.message_type, wire.topic, on_reference[kind], LATCHED, raw=wire.raw)
         self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initial_pose, 10)
         self.parameters = ParameterUpdates(self, specs, self.values, self._check_parameters,
                                            self._apply_parameters)

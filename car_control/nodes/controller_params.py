@@ -17,7 +17,7 @@ from typing import Any, Callable, Mapping
 from car_common.bounds import bound_specs
 from car_common.parameters import Spec, help_line
 from car_control import strategies as registry
-from car_control.reference_types import ReferenceKind
+from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import Strategy, gain_spec, gain_specs
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"

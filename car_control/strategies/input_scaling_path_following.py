@@ -15,8 +15,8 @@ Singularities: 1 - d c = 0 (car at the centre of curvature) and cos(theta_p) = 0
 the path). Both are clamped to ``min_margin`` in the transformation and reported as the guard
 (``curvature_centre`` / ``perpendicular``). When |cos theta_p| falls below ``reorient_margin`` the
 law no longer trusts the chained form: it keeps v1 and steers towards phi = 0 (guard ``perpendicular``).
-A path with cusps (:class:`car_control.path.PathSequence`) is followed segment by segment; after a
-cusp theta_p is near pi and the same u1 > 0 drives the car backwards (see :mod:`car_control.path`).
+A path with cusps (:class:`car_control.reference.path.PathSequence`) is followed segment by segment; after a
+cusp theta_p is near pi and the same u1 > 0 drives the car backwards (see :mod:`car_control.reference.path`).
 """
 from __future__ import annotations
 
@@ -24,8 +24,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from car_control.path import PathTracker, path_chained, path_chained_inputs
-from car_control.reference_types import ReferenceKind
+from car_control.reference.kinds import ReferenceKind
+from car_control.reference.path_coordinates import PathTracker, path_chained, path_chained_inputs
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
 

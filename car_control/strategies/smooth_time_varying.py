@@ -12,21 +12,21 @@ with alpha = 1 (the chapter's 1/3, 8/3, 3: three eigenvalues at -1 of the input-
 
 Option ``task``:
 
-- ``point`` (Proposition 3, reference: a :class:`~car_control.reference_types.Goal`): u1 = -k_u1 z1 +
+- ``point`` (Proposition 3, reference: a :class:`~car_control.reference.types.Goal`): u1 = -k_u1 z1 +
   eta(Z2, t) (67) with the heat function ``heat``: eta1 = |Z2|^2 sin t (70);
   eta2 = sum_j a_j sin(beta_j t) z_{2+j} (71); eta3 = sum_j a_j tanh(b_j z_{2+j}/2) sin(beta_j t) (72)
   (tanh(b z/2) = (e^{bz} - 1)/(e^{bz} + 1)); eta4 = k_eta sin t while z2^2 + z3^2 + z4^2 >= epsilon,
   else 0. Chapter values: Figs. 20-26 eta2, k_u1 = 10, a = (40, 20, 20), beta = (1, 2, 3);
   Figs. 27-33 eta4, epsilon = 1e-3, k_eta = 20, k_u1 = 5. The state is expressed in the goal's frame
   (:func:`car_common.frames.to_frame`) and put in the chained form (8); inputs back through (9).
-- ``path`` (Proposition 2, reference: a :class:`~car_control.path.SampledPath`): the same u2 on the
+- ``path`` (Proposition 2, reference: a :class:`~car_control.reference.path.SampledPath`): the same u2 on the
   path chained form (15), with u1(t) = path_speed + path_speed_amplitude sin(path_speed_frequency t)
   given (it may change sign); inputs back through the (15) input transformation.
 
 Singularities: the chained form (8) needs |theta| < pi/2 in the goal frame. When |cos theta| is
 below ``cos_margin`` the cosine is clamped to +-cos_margin (guard ``chained_singularity``). For
 |theta| > pi/2 the chart around theta = pi is used (x3 = tan theta vanishes there too): the car then
-parks facing backwards. In path mode 1 - d c and cos(theta_p) are clamped (see :mod:`car_control.path`).
+parks facing backwards. In path mode 1 - d c and cos(theta_p) are clamped (see :mod:`car_control.reference.path_coordinates`).
 """
 from __future__ import annotations
 
@@ -34,8 +34,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from car_control.path import PathTracker, path_chained, path_chained_inputs
-from car_control.reference_types import Goal, ReferenceKind
+from car_control.reference.kinds import ReferenceKind
+from car_control.reference.path_coordinates import PathTracker, path_chained, path_chained_inputs
+from car_control.reference.types import Goal
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 from car_common.frames import to_frame
 

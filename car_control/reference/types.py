@@ -1,24 +1,22 @@
 """What a strategy is given to follow (pure data types).
 
-Three kinds of reference, as in the chapter's three motion tasks (Fig. 1):
+Three kinds of reference, as in the chapter's three motion tasks (Fig. 1); the kinds themselves and
+what each one is built from and travels as are in :mod:`car_control.reference.kinds`:
 
 - ``trajectory``: a time-parameterised flat output (x_d(t), y_d(t)) of the rear-axle midpoint,
-  with derivatives up to third order (Sect. 3.1). Any object with ``sample(t)`` works.
-- ``path``: a geometric path, see :mod:`car_control.path`.
-- ``goal``: a pose to park at (point stabilisation, Sect. 4).
+  with derivatives up to third order (Sect. 3.1). Any object with ``sample(t)`` works
+  (:class:`Trajectory`).
+- ``path``: a geometric path, see :mod:`car_control.reference.path`.
+- ``goal``: a pose to park at (point stabilisation, Sect. 4), a :class:`Goal`.
 """
 from __future__ import annotations
 
-import enum
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol, TypeAlias, Union
 
-
-class ReferenceKind(str, enum.Enum):
-    TRAJECTORY = "trajectory"
-    PATH = "path"
-    GOAL = "goal"
+if TYPE_CHECKING:  # for the aliases only: the path module needs numpy
+    from car_control.reference.path import PathSequence, SampledPath
 
 
 @dataclass(frozen=True)
@@ -65,3 +63,10 @@ class Goal:
 
     def is_finite(self) -> bool:
         return all(math.isfinite(v) for v in (self.x, self.y, self.theta))
+
+
+#: A path reference (kind path): one smooth segment, or segments split at cusps.
+PathReference: TypeAlias = Union["SampledPath", "PathSequence"]
+#: What a strategy is given to follow, by kind: a :class:`Trajectory` (trajectory), a
+#: :data:`PathReference` (path) or a :class:`Goal` (goal).
+Reference: TypeAlias = Union[Trajectory, PathReference, Goal]
