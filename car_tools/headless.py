@@ -3,7 +3,8 @@
 This loop is the contract the ROS run (simulator + controller nodes in lockstep) mirrors exactly:
 at step k, sim time ``t_k = k * period_ns * 1e-9`` s, the controller sees the measured state as the
 odometry message carries it (heading through a quaternion, :func:`car_common.frames.through_quaternion`),
-computes ``(v1, v2)`` with :meth:`Strategy.safe_command`, and the vehicle integrates that command,
+the controller's own :class:`car_control.command_policy.CommandPolicy` answers it (stamped
+``k * period_ns``) with ``(v1, v2)`` from :meth:`Strategy.safe_command`, and the vehicle integrates that command,
 held, over the following control period (zero-order hold). Row k of the trajectory is
 ``(t_k, x, y, theta, phi, v1, v2)``: the measured state and the command it produced.
 """
@@ -17,7 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from car_common.bounds import DEFAULT_BOUNDS
+from car_control.command_policy import CommandPolicy
 from car_control.reference_builder import build_reference_from_spec
+from car_control.reference_types import ReferenceKind
 from car_control.strategies import make_strategy
 from car_common.frames import through_quaternion
 from car_common.types import DriveCommand
@@ -42,6 +46,15 @@ class RunResult:
 
 #: Sim-time spacing of the strategy diagnostics kept in ``diagnostics.csv``, s.
 DIAGNOSTICS_PERIOD = 0.01
+#: The controller's ``reference_timeout`` in a ROS run (``car_tools.ros_run.controller_args``), s:
+#: a trajectory is stale (zero commands) once ``t > end + this``.
+RUN_REFERENCE_TIMEOUT_S = 20.0
+
+
+def _log_to_stderr(level: str, text: str) -> None:
+    """The policy's notes (first state, first saturation, first strategy error); warnings only."""
+    if level != "info":
+        print(f"headless: {level}: {text}", file=sys.stderr)
 
 
 def simulate(scenario: Any, reference: Any = None, progress: bool = False,
@@ -74,24 +87,26 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
     phs = [0.0] * n
     v1s = [0.0] * n
     v2s = [0.0] * n
-    guards: dict[str, dict[str, float]] = {}
+    policy = CommandPolicy(strategy, DEFAULT_BOUNDS, RUN_REFERENCE_TIMEOUT_S, log=_log_to_stderr)
+    policy.on_reference(ReferenceKind(kind), reference)
     measure = vehicle.measure
     step = vehicle.step
-    command = strategy.safe_command
+    answer = policy.on_state
     yaw = through_quaternion
     Command = DriveCommand
     report_every = max(1, n // 10)
     keep = diagnostics is not None
     diagnostics_every = max(1, int(round(DIAGNOSTICS_PERIOD / period)))
-    out = None
+    last: dict[str, Any] = {}
     start = time.perf_counter()
     for k in range(n):
-        t = (k * period_ns) * 1e-9
+        stamp_ns = k * period_ns
+        t = stamp_ns * 1e-9
         m = measure()
         theta = yaw(m.theta)
-        out = command(t, (m.x, m.y, theta, m.phi), reference)
-        v1 = out.drive_velocity
-        v2 = out.steering_rate
+        cmd = answer(stamp_ns, (m.x, m.y, theta, m.phi))
+        v1 = cmd.drive_velocity
+        v2 = cmd.steering_rate
         ts[k] = t
         xs[k] = m.x
         ys[k] = m.y
@@ -99,15 +114,9 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
         phs[k] = m.phi
         v1s[k] = v1
         v2s[k] = v2
-        if out.guard:
-            for g in out.guard.split():
-                entry = guards.get(g)
-                if entry is None:
-                    guards[g] = {"count": 1, "first_time": t}
-                else:
-                    entry["count"] += 1
+        last = cmd.output.diagnostics if cmd.output is not None else {}
         if keep and k % diagnostics_every == 0:
-            diagnostics.append((t, out.diagnostics))
+            diagnostics.append((t, last))
         if k < steps:
             step(Command(v1, v2), period)
         if progress and k % report_every == 0:
@@ -115,8 +124,9 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
     loop_seconds = time.perf_counter() - start
     arrays = {"t": np.asarray(ts), "x": np.asarray(xs), "y": np.asarray(ys), "theta": np.unwrap(np.asarray(ths)),
               "phi": np.asarray(phs), "v1": np.asarray(v1s), "v2": np.asarray(v2s)}
-    diagnostics = dict(out.diagnostics) if out is not None else {}
-    return arrays, guards, diagnostics, loop_seconds
+    guards = {g: {"count": policy.guard_counts[g], "first_time": first * 1e-9}
+              for g, first in policy.guard_first_ns.items()}
+    return arrays, guards, dict(last), loop_seconds
 
 
 def run_headless(scenario: Any, out_dir: Path | None, figures: bool = True, progress: bool = False) -> RunResult:

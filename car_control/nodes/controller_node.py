@@ -110,14 +110,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import sys
 import time
-from collections import Counter
 from typing import Any, Mapping
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -128,18 +126,21 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from car_common.bounds import WORKSPACE_BOUND, Bounds, pose_problem, reference_points_problem, state_problem
+from car_common.bounds import WORKSPACE_BOUND, Bounds, reference_points_problem
 from car_control import strategies as registry
+from car_control.command_policy import Command, CommandPolicy
 from car_control.reference_messages import (SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path, msg_to_trajectory,
                                             spec_to_trajectory)
 from car_control.reference_types import ReferenceKind
+from car_control.state_pairing import StatePairing
 from car_control.strategies.base import Strategy, describe_range, validate_gains
+from car_control.nodes.controller_diagnostics import controller_diagnostics
 from car_common.ros.startup import create_node, freeze_heap
-from car_common.frames import quaternion_to_yaw
 from car_common.ros.params import Param, bound_params, bounds_from, check_value, coerce, one_of, positive
 from car_common.ros.qos import LATCHED, STATE_QOS, STREAM_QOS
 from car_common.ros.messages import DRIVE, STEERING, state_from_fields
 from car_common.ros.state_wire import JointStateEncoder, JointStateFields, OdomPose, decode_joint_state, decode_odom
+from car_common.types import State
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
 MODES = (LOCKSTEP, REALTIME)
@@ -148,7 +149,6 @@ PAIR_BUFFER = 16            # unmatched odom / joint_states kept, per topic
 REALTIME_PAIR_BUFFER = 100  # realtime: a whole queue (STATE_QOS depth), so a backlog drained one topic
                             # after the other still pairs
 REALTIME_SERVICE_PERIOD = 0.01  # s of wall time: realtime executor pass (node clock, references, ...)
-STAMP_RESTART_NS = 1_000_000_000  # realtime: a state this much older than the newest is a new run
 DIAGNOSTICS_PERIOD = 0.5    # s of wall time
 HOUSEKEEPING_PERIOD = 0.05  # s of wall time (expiry of a held lockstep state)
 
@@ -325,31 +325,16 @@ class ControllerNode(Node):
         self.strategy = self._make(self.values, self.gain_values)
         self.kind = ReferenceKind(self.strategy.reference_kind)
 
-        # Hot-path state.
-        self._odom_wait: dict[int, OdomPose] = {}
-        self._js_wait: dict[int, JointStateFields] = {}
-        self._last_stamp: int | None = None
-        self._last_cmd: bytes | None = None     # serialized drive_cmd (car_common.ros.state_wire)
+        # The answering rules (pure, shared with the headless runner) and the pairing of the halves.
+        self.policy = CommandPolicy(self.strategy, self.bounds, self.values["reference_timeout"],
+                                    self.values["state_timeout"], lockstep=self.mode == LOCKSTEP,
+                                    decode=state_of_pair, log=self._log)
+        self.counts = self.policy.counts   # states, commands, resent, strategy_calls, switches, ...
+        self.pairing: StatePairing[OdomPose, JointStateFields] = StatePairing(
+            PAIR_BUFFER if self.mode == LOCKSTEP else REALTIME_PAIR_BUFFER, self.policy.dropped)
         self._cmd_wire = JointStateEncoder([DRIVE, STEERING], 0, 2)
-        self._latest: tuple[int, OdomPose, JointStateFields] | None = None   # realtime
-        self._held: tuple[int, OdomPose, JointStateFields] | None = None     # lockstep, waiting for a reference
-        self._missing_since: float | None = None                       # wall time
-        self._last_output = None
-        self._first_state_ns: int | None = None   # stamp of the first state answered (late join)
-        self.references: dict[ReferenceKind, Any] = {k: None for k in ReferenceKind}
-        self._trajectory_end_s = math.inf
-        self._spec_expected = False   # a planner's head is in use and its reference_spec is coming
-        self.counts: Counter[str] = Counter()   # states, commands, resent, strategy_calls, ...
-        self.zero_reasons: Counter[str] = Counter()
-        self.dropped: Counter[str] = Counter()
-        self.guard_counts: Counter[str] = Counter()
-        self.saturations: Counter[str] = Counter()   # commands clipped to a bound, by bound
-        self.last_saturation = ""
-        self.last_drop_reason = ""
-        self.last_guard = ""
-        self.last_zero_reason = ""
-        self.zero_now = ""    # why the latest answer was a zero command; "" when it came from the law
-        self.last_error = ""
+        self._sent: Command | None = None   # the command last serialized, and its drive_cmd bytes
+        self._sent_wire = b""
         self.last_switch = f"started with {self.strategy.name}"
         self._pending: tuple | None = None
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -448,10 +433,67 @@ class ControllerNode(Node):
             if held is not None and held[0] != self._last_stamp:
                 self._publish(self._answer(*held, allow_hold=True))
 
+    # -- the names the parameter code above reads and writes, kept in the policy -----------------
+    # (The parameter code predates the policy; once it calls ``self._publish(self.policy.switch(new))``
+    # on a switch, only ``values`` and ``strategy`` are left here.)
+    policy: CommandPolicy | None = None   # built once the parameters are read (__init__)
+
+    @property
+    def values(self) -> dict[str, Any]:
+        return self._values
+
+    @values.setter
+    def values(self, values: dict[str, Any]) -> None:
+        self._values = values
+        if self.policy is not None:
+            self.policy.reference_timeout_s = values["reference_timeout"]
+            self.policy.state_timeout_s = values["state_timeout"]
+
+    @property
+    def strategy(self) -> Strategy:
+        return self._start_strategy if self.policy is None else self.policy.strategy
+
+    @strategy.setter
+    def strategy(self, strategy: Strategy) -> None:
+        if self.policy is None:
+            self._start_strategy = strategy   # the policy is built from it
+        else:
+            self.policy.strategy = strategy
+
+    @property
+    def kind(self) -> ReferenceKind:
+        return ReferenceKind(self.strategy.reference_kind) if self.policy is None else self.policy.kind
+
+    @kind.setter
+    def kind(self, kind: ReferenceKind) -> None:
+        if self.policy is not None:
+            self.policy.kind = kind
+
+    @property
+    def _held(self) -> tuple[int, Any] | None:
+        return self.policy.held
+
+    @_held.setter
+    def _held(self, held: tuple[int, Any] | None) -> None:
+        self.policy.held = held
+
+    @property
+    def _missing_since(self) -> float | None:
+        return self.policy.missing_since
+
+    @_missing_since.setter
+    def _missing_since(self, since: float | None) -> None:
+        self.policy.missing_since = since
+
+    @property
+    def _last_stamp(self) -> int | None:
+        return self.policy.last_stamp
+
+    def _answer(self, stamp: int, payload: Any, allow_hold: bool) -> Command | None:
+        return self.policy.answer(stamp, payload, allow_hold)
+
     def _latest_stamp(self) -> int | None:
-        if self._latest is not None:
-            return self._latest[0]
-        return self._last_stamp
+        return self.policy.latest_stamp()
 
     # -- references -----------------------------------------------------------------------------
     def _on_trajectory(self, msg: bytes) -> None:
@@ -460,7 +502,7 @@ class ControllerNode(Node):
             return self._drop_reference(ReferenceKind.TRAJECTORY, reason)
         if self._outside_workspace(ReferenceKind.TRAJECTORY, trajectory):
             return
-        if is_head_of(trajectory, self.references[ReferenceKind.TRAJECTORY]):
+        if is_head_of(trajectory, self.policy.references[ReferenceKind.TRAJECTORY]):
             # The head the planner sent beside the spec in use: the spec's object already holds it.
             self.counts["received_trajectory_head"] += 1
             return
@@ -471,8 +513,7 @@ class ControllerNode(Node):
         object the headless runner samples; it replaces any trajectory received before."""
         trajectory, reason = spec_to_trajectory(msg.data)
         if trajectory is None:
-            self.dropped["reference_spec"] += 1
-            self.last_drop_reason = f"{SPEC_TOPIC}: {reason}"
+            self.policy.drop("reference_spec", f"{SPEC_TOPIC}: {reason}")
             self.get_logger().warning(f"dropped {SPEC_TOPIC}: {reason}")
             return
         if self._outside_workspace(ReferenceKind.TRAJECTORY, trajectory):
@@ -482,19 +523,17 @@ class ControllerNode(Node):
         try:
             trajectory.sample(trajectory.start_time if latest is None else latest * 1e-9)
         except Exception as exc:  # noqa: BLE001 - a bad spec must not kill the node
-            self.dropped["reference_spec"] += 1
-            self.last_drop_reason = f"{SPEC_TOPIC}: cannot be sampled: {type(exc).__name__}: {exc}"
-            self.get_logger().warning(f"dropped {self.last_drop_reason}")
+            self.policy.drop("reference_spec", f"{SPEC_TOPIC}: cannot be sampled: {type(exc).__name__}: {exc}")
+            self.get_logger().warning(f"dropped {self.policy.last_drop_reason}")
             return
         self._set_trajectory(trajectory, f"{len(trajectory)} samples from {SPEC_TOPIC} "
                                          f"({trajectory.spec['curve']})")
 
     def _set_trajectory(self, trajectory: Any, summary: str) -> None:
         # A table while a planner publishes reference_spec: the spec (the whole reference) will
-        # follow; until it does, a state is held as for a missing reference (see _answer).
-        self._spec_expected = getattr(trajectory, "spec", None) is None and self.count_publishers(SPEC_TOPIC) > 0
-        self._trajectory_end_s = trajectory.end_time_ns * 1e-9
-        self._set_reference(ReferenceKind.TRAJECTORY, trajectory, summary)
+        # follow; until it does, a state is held as for a missing reference (CommandPolicy).
+        spec_expected = getattr(trajectory, "spec", None) is None and self.count_publishers(SPEC_TOPIC) > 0
+        self._set_reference(ReferenceKind.TRAJECTORY, trajectory, summary, spec_expected)
 
     def _on_path(self, msg: Path) -> None:
         path, reason = msg_to_path(msg)
@@ -520,20 +559,12 @@ class ControllerNode(Node):
         return bool(reason)
 
     def _drop_reference(self, kind: ReferenceKind, reason: str, key: str = "") -> None:
-        self.dropped[key or kind.value] += 1
-        self.last_drop_reason = f"{REFERENCE_TOPICS[kind]}: {reason}"
+        self.policy.drop(key or kind.value, f"{REFERENCE_TOPICS[kind]}: {reason}")
         self.get_logger().warning(f"dropped {REFERENCE_TOPICS[kind]}: {reason}")
 
-    def _set_reference(self, kind: ReferenceKind, reference: Any, summary: str) -> None:
-        self.references[kind] = reference
-        self.counts[f"received_{kind.value}"] += 1
+    def _set_reference(self, kind: ReferenceKind, reference: Any, summary: str, spec_expected: bool = False) -> None:
         self.get_logger().info(f"received {REFERENCE_TOPICS[kind]}: {summary}")
-        if kind == self.kind:
-            self._missing_since = None
-            held, self._held = self._held, None
-            if held is not None and held[0] != self._last_stamp:
-                head_only = self._spec_expected and getattr(reference, "spec", None) is None
-                self._publish(self._answer(*held, allow_hold=head_only))
+        self._publish(self.policy.on_reference(kind, reference, spec_expected))
 
     def _on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
         """The car was teleported (the simulator resets it on the same message): reset the strategy,
@@ -542,182 +573,55 @@ class ControllerNode(Node):
         simulator refuses (non-finite, outside the workspace) is refused here too."""
         p = msg.pose.pose
         q = p.orientation
-        values = (p.position.x, p.position.y, q.x, q.y, q.z, q.w)
-        if not all(math.isfinite(v) for v in values) or q.x == q.y == q.z == q.w == 0.0:
-            problem = "malformed"
-        else:
-            problem = pose_problem(self.bounds, p.position.x, p.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
-        if problem:
-            self.dropped[f"initialpose_{problem}"] += 1
-            self.last_drop_reason = f"initialpose: {problem} (x={p.position.x:g}, y={p.position.y:g})"
+        if self.policy.on_initial_pose(p.position.x, p.position.y, q.x, q.y, q.z, q.w):
             return
-        self.strategy.reset()
-        self._last_stamp = None
-        self.counts["initialpose_resets"] += 1
         self.get_logger().info(f"initialpose: strategy {self.strategy.name} reset "
                                f"(x={p.position.x:.3f}, y={p.position.y:.3f})")
 
-    # -- states -----------------------------------------------------------------------------------
+    # -- states: decode, pair, policy, encode, publish ----------------------------------------------
     def _on_odom(self, data: bytes) -> None:
         msg = decode_odom(data)
         if msg is None:
-            self.dropped["malformed_odom"] += 1
-            self.last_drop_reason = "odom: not a CDR nav_msgs/Odometry"
+            self.policy.drop("malformed_odom", "odom: not a CDR nav_msgs/Odometry")
             return
-        stamp = msg.stamp_ns
-        js = self._js_wait.pop(stamp, None)
-        if js is None:
-            wait = self._odom_wait
-            wait[stamp] = msg
-            if len(wait) > (PAIR_BUFFER if self.mode == LOCKSTEP else REALTIME_PAIR_BUFFER):
-                del wait[next(iter(wait))]
-                self.dropped["unpaired_odom"] += 1
-            return
-        self._on_state(stamp, msg, js)
+        self._on_pair(msg.stamp_ns, self.pairing.add_odom(msg.stamp_ns, msg))
 
     def _on_joint_states(self, data: bytes) -> None:
         msg = decode_joint_state(data)
         if msg is None:
-            self.dropped["malformed_joint_states"] += 1
-            self.last_drop_reason = "joint_states: not a CDR sensor_msgs/JointState"
+            self.policy.drop("malformed_joint_states", "joint_states: not a CDR sensor_msgs/JointState")
             return
-        stamp = msg.stamp_ns
-        odom = self._odom_wait.pop(stamp, None)
-        if odom is None:
-            wait = self._js_wait
-            wait[stamp] = msg
-            if len(wait) > (PAIR_BUFFER if self.mode == LOCKSTEP else REALTIME_PAIR_BUFFER):
-                del wait[next(iter(wait))]
-                self.dropped["unpaired_joint_states"] += 1
-            return
-        self._on_state(stamp, odom, msg)
+        self._on_pair(msg.stamp_ns, self.pairing.add_joint_states(msg.stamp_ns, msg))
 
-    def _on_state(self, stamp: int, odom: OdomPose, js: JointStateFields) -> None:
-        self.counts["states"] += 1
+    def _on_pair(self, stamp: int, pair: tuple[OdomPose, JointStateFields] | None) -> None:
+        if pair is None:
+            return
+        self._publish(self.policy.on_state(stamp, pair))
         if self.mode != LOCKSTEP:
-            # Realtime: keep the newest state; run_realtime answers it once every message that
-            # had arrived is taken (after a backlog, only the newest state is worth an answer:
-            # the simulator applies the latest command).
-            if self._latest is None or stamp >= self._latest[0] or stamp < self._latest[0] - STAMP_RESTART_NS:
-                self._latest = (stamp, odom, js)
-            self._forget_unpaired_before(stamp)
-            return
-        if stamp == self._last_stamp:
-            self.counts["resent"] += 1
-            self.cmd_pub.publish(self._last_cmd)
-            return
-        self._publish(self._answer(stamp, odom, js, allow_hold=True))
-
-    def _forget_unpaired_before(self, stamp: int) -> None:
-        """Realtime: a state at ``stamp`` is paired, so halves of older states can never be
-        useful; drop them (not counted: they were superseded, not lost)."""
-        for wait in (self._odom_wait, self._js_wait):
-            while wait and next(iter(wait)) < stamp:
-                del wait[next(iter(wait))]
+            # Realtime: the newest state is kept for run_realtime; halves of older states can
+            # never be useful (dropped, not counted: superseded, not lost).
+            self.pairing.forget_before(stamp)
 
     def answer_latest(self) -> None:
         """Realtime: answer the newest paired state, once."""
-        latest = self._latest
-        if latest is not None and latest[0] != self._last_stamp:
-            self._publish(self._answer(*latest, allow_hold=False))
+        self._publish(self.policy.answer_latest())
 
-    def _publish(self, cmd: bytes | None) -> None:
-        if cmd is not None:
-            self.cmd_pub.publish(cmd)
-            self.counts["commands"] += 1
+    def _publish(self, cmd: Command | None) -> None:
+        """Publish ``cmd`` on ``drive_cmd`` (serialized once; a re-sent answer reuses its bytes)."""
+        if cmd is None:
+            return
+        if cmd is not self._sent:
+            self._sent_wire = self._cmd_wire.encode(cmd.stamp_ns, (), (cmd.drive_velocity, cmd.steering_rate))
+            self._sent = cmd
+        self.cmd_pub.publish(self._sent_wire)
 
-    def _zero(self, stamp: int, reason: str) -> bytes:
-        self.zero_reasons[reason] += 1
-        self.last_zero_reason = self.zero_now = reason
-        cmd = self._cmd_wire.encode(stamp, (), (0.0, 0.0))
-        self._last_stamp, self._last_cmd = stamp, cmd
-        return cmd
-
-    def _answer(self, stamp: int, odom: OdomPose, js: JointStateFields, allow_hold: bool) -> bytes | None:
-        """The command answering the state at ``stamp`` (cached), or None while it is held."""
-        if self._first_state_ns is None:
-            self._first_state_ns = stamp
-            self.get_logger().info(f"first state at sim t={stamp * 1e-9:.6f} s: tracking the reference at the "
-                                   f"current sim time (see 'Late join and restart')")
-        try:
-            state, reason = state_from_fields(odom.x, odom.y, odom.qx, odom.qy, odom.qz, odom.qw,
-                                              js.name, js.position)
-            if state is None:
-                self.dropped["state"] += 1
-                self.last_drop_reason = f"state at {stamp} ns: {reason}"
-                self.strategy.reset()
-                return self._zero(stamp, "bad_state")
-            problem = state_problem(self.bounds, *state)
-            if problem:   # beyond the physical bounds: never handed to the law, which starts afresh
-                self.dropped[f"state_{problem}"] += 1
-                self.last_drop_reason = (f"state at {stamp} ns: {problem} (x={state[0]:g}, y={state[1]:g}, "
-                                         f"phi={state[3]:g})")
-                self.strategy.reset()
-                return self._zero(stamp, "refused_state")
-            if self._last_stamp is not None and stamp < self._last_stamp:
-                self.counts["stamp_regressions"] += 1
-                self.strategy.reset()
-            strategy = self.strategy
-            kind = self.kind
-            reference = self.references[kind]
-            t = stamp * 1e-9
-            # A planner's bounded head without its spec yet (a spec publisher is on the graph): wait
-            # for the spec as for a missing reference, so no state is answered from the head's end.
-            head_only = self._spec_expected and reference is not None and getattr(reference, "spec", None) is None
-            if reference is None or head_only:
-                now = time.monotonic()
-                if self._missing_since is None:
-                    self._missing_since = now
-                if allow_hold and now - self._missing_since < self.values["reference_timeout"]:
-                    self._held = (stamp, odom, js)
-                    return None
-                if reference is None:
-                    return self._zero(stamp, "no_reference")
-                self.counts["answered_from_head"] += 1   # the wait is over: the table it has
-            if kind is ReferenceKind.TRAJECTORY and t > self._trajectory_end_s + self.values["reference_timeout"]:
-                return self._zero(stamp, "reference_stale")
-            self.counts["strategy_calls"] += 1
-            out = strategy.safe_command(t, state, reference, self.bounds)
-            v1, v2 = out.drive_velocity, out.steering_rate
-            if not (math.isfinite(v1) and math.isfinite(v2)):   # safe_command guarantees it; belt and braces
-                return self._zero(stamp, "non_finite_command")
-            self._last_output = out
-            self.zero_now = ""
-            if out.guard:
-                for g in out.guard.split():
-                    self.guard_counts[g] += 1
-                self.last_guard = out.guard
-            if out.saturated:
-                self._count_saturation(stamp, out)
-            cmd = self._cmd_wire.encode(stamp, (), (v1, v2))
-            self._last_stamp, self._last_cmd = stamp, cmd
-            return cmd
-        except Exception as exc:  # noqa: BLE001 - a strategy error must not kill the node
-            self.counts["strategy_errors"] += 1
-            self.last_error = f"{type(exc).__name__}: {exc}"
-            return self._zero(stamp, "strategy_error")
-
-    def _count_saturation(self, stamp: int, out: Any) -> None:
-        first = not self.saturations
-        self.counts["saturated_commands"] += 1
-        for what in out.saturated.split():
-            self.saturations[what] += 1
-        self.last_saturation = (f"t={stamp * 1e-9:.6f} s: {out.saturated} -> v1={out.drive_velocity:g} m/s, "
-                                f"v2={out.steering_rate:g} rad/s")
-        if first:
-            self.get_logger().warning(f"command saturated at the bounds ({self.last_saturation}); counted on "
-                                      f"/diagnostics as saturated_<bound>")
+    def _log(self, level: str, text: str) -> None:
+        getattr(self.get_logger(), level)(text)
 
     # -- timers -----------------------------------------------------------------------------------
     def _housekeeping(self) -> None:
         """Lockstep: answer a held state with a zero command once the reference wait is over."""
-        held = self._held
-        if held is None or self._missing_since is None:
-            return
-        if time.monotonic() - self._missing_since >= self.values["reference_timeout"]:
-            self._held = None
-            if held[0] != self._last_stamp:
-                self._publish(self._answer(*held, allow_hold=False))
+        self._publish(self.policy.on_tick())
 
     def _on_control_tick(self) -> None:
         """Realtime (every ``REALTIME_SERVICE_PERIOD`` of wall time): a zero command when no state
@@ -725,85 +629,20 @@ class ControllerNode(Node):
         nothing is sent: there is nothing to answer (the simulator's watchdog holds the car), and
         a realtime simulator starting its clock takes the first command as the answer to its
         first state."""
-        now = self.get_clock().now().nanoseconds
-        latest = self._latest
-        if latest is None:
-            return
-        if now - latest[0] > self.values["state_timeout"] * 1e9:
-            self.zero_reasons["stale_state"] += 1
-            self.last_zero_reason = self.zero_now = "stale_state"
-            self._publish(self._cmd_wire.encode(now, (), (0.0, 0.0)))
-            return
-        if latest[0] != self._last_stamp:  # a state the callback did not answer (held before)
-            self._publish(self._answer(*latest, allow_hold=False))
-
-    # -- diagnostics ------------------------------------------------------------------------------
-    def _reference_status(self) -> tuple[str, int]:
-        kind = self.kind
-        if self.references[kind] is None:
-            waited = 0.0 if self._missing_since is None else time.monotonic() - self._missing_since
-            late = waited >= self.values["reference_timeout"]
-            return (f"missing {REFERENCE_TOPICS[kind]}" + (f" for {waited:.1f} s" if late else ""),
-                    DiagnosticStatus.ERROR if late else DiagnosticStatus.WARN)
-        if self.zero_now == "reference_stale":
-            return f"stale (trajectory ended at {self._trajectory_end_s:.3f} s)", DiagnosticStatus.WARN
-        return "ok", DiagnosticStatus.OK
+        self._publish(self.policy.on_tick(self.get_clock().now().nanoseconds))
 
     def publish_diagnostics(self) -> None:
         try:
-            ref_text, level = self._reference_status()
-            if self.zero_now and level == DiagnosticStatus.OK:
-                level = DiagnosticStatus.WARN
-            if self.zero_now == "strategy_error":
-                level = DiagnosticStatus.ERROR
-            status = DiagnosticStatus(name="controller", hardware_id="car_like_robot", level=level)
-            status.message = f"{self.strategy.name}: reference {ref_text}" + (
-                f"; zero command: {self.zero_now}" if self.zero_now else "")
-            kv: dict[str, str] = {
-                "strategy": self.strategy.name,
-                "reference_kind": self.kind.value,
-                "reference": ref_text,
-                "mode": self.mode,
-                "last_switch": self.last_switch,
-                "switches": str(self.counts["switches"]),
-                "states": str(self.counts["states"]),
-                "commands": str(self.counts["commands"]),
-                "resent": str(self.counts["resent"]),
-                "strategy_calls": str(self.counts["strategy_calls"]),
-                "strategy_errors": str(self.counts["strategy_errors"]),
-                "stamp_regressions": str(self.counts["stamp_regressions"]),
-                "zero_commands": str(sum(self.zero_reasons.values())),
-                "dropped": str(sum(self.dropped.values())),
-                "last_drop_reason": self.last_drop_reason,
-                "last_zero_reason": self.last_zero_reason,
-                "last_error": self.last_error,
-                "guards": str(sum(self.guard_counts.values())),
-                "last_guard": self.last_guard,
-                "saturated_commands": str(self.counts["saturated_commands"]),
-                "last_saturation": self.last_saturation,
-                "initialpose_resets": str(self.counts["initialpose_resets"]),
-                "first_state_time": "" if self._first_state_ns is None else f"{self._first_state_ns * 1e-9:.9f}",
-                "bounds": (f"|v1| <= {self.bounds.max_speed:g} m/s, |v2| <= {self.bounds.max_steering_rate:g} rad/s, "
-                           f"|phi| <= {self.bounds.max_steering_angle:g} rad, |x|, |y| <= {self.bounds.workspace:g} m"),
-                "unavailable_strategies": ", ".join(self.unavailable),
-            }
-            kv.update({f"zero_{k}": str(v) for k, v in sorted(self.zero_reasons.items())})
-            kv.update({f"dropped_{k}": str(v) for k, v in sorted(self.dropped.items())})
-            kv.update({f"guard_{k}": str(v) for k, v in sorted(self.guard_counts.items())})
-            kv.update({f"saturated_{k}": str(v) for k, v in sorted(self.saturations.items())})
-            if self._last_output is not None:
-                kv["v1"] = f"{self._last_output.drive_velocity:.9g}"
-                kv["v2"] = f"{self._last_output.steering_rate:.9g}"
-                for k, v in self._last_output.diagnostics.items():
-                    kv[f"diag.{k}"] = v if isinstance(v, str) else f"{v:.9g}"
-            status.values = [KeyValue(key=k, value=v) for k, v in kv.items()]
-            msg = DiagnosticArray(status=[status])
-            stamp = self._latest_stamp()
-            if stamp is not None:
-                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-            self.diag_pub.publish(msg)
+            self.diag_pub.publish(controller_diagnostics(self.policy, REFERENCE_TOPICS[self.kind], self.mode,
+                                                         self.last_switch, self.unavailable))
         except Exception as exc:  # noqa: BLE001
-            self.last_error = f"diagnostics: {type(exc).__name__}: {exc}"
+            self.policy.last_error = f"diagnostics: {type(exc).__name__}: {exc}"
+
+
+def state_of_pair(pair: tuple[OdomPose, JointStateFields]) -> tuple[State | None, str]:
+    """The measured state ``(x, y, theta, phi)`` of a paired odom/joint_states (the policy's decode)."""
+    odom, js = pair
+    return state_from_fields(odom.x, odom.y, odom.qx, odom.qy, odom.qz, odom.qw, js.name, js.position)
 
 
 def run_realtime(node: ControllerNode, executor, poller) -> None:
