@@ -152,3 +152,25 @@ def test_car_run_headless_cli(tmp_path, capsys):
     assert f"outputs in {out}" in text and "max |v1|" in text
     assert (out / "trajectory.csv").is_file() and not (out / "motion.png").exists()
     assert len((out / "trajectory.csv").read_text().splitlines()) == 1 + 501
+
+
+def test_the_controllers_answering_rules_run_headless_too(monkeypatch, capsys):
+    """The loop answers through the controller node's CommandPolicy: a law that raises gives zero
+    commands (``strategy_error``, warned once) and the run goes on, as in a ROS run."""
+    import car_tools.headless as headless
+
+    class Failing(RampStrategy):
+        def command(self, t, state, reference):
+            if 0.2 <= t < 0.3:
+                raise RuntimeError("law exploded")
+            return super().command(t, state, reference)
+
+    monkeypatch.setattr(headless, "make_strategy", lambda name, l, gains: Failing(l, gains))
+    arrays, guards, _, _ = simulate(_scenario(duration=0.5, period=0.01))
+    t = arrays["t"]
+    failing = (t >= 0.2) & (t < 0.3)
+    assert failing.sum() == 10
+    assert set(arrays["v1"][failing]) == {0.0} and set(arrays["v2"][failing]) == {0.0}
+    assert np.array_equal(arrays["v1"][~failing], 1.0 + t[~failing])
+    assert capsys.readouterr().err.count("law exploded") == 1
+    assert guards == {"test_guard": {"count": 1, "first_time": 0.1}}
