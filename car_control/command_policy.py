@@ -204,6 +204,12 @@ class CommandPolicy:
         return 0.0 if self.missing_since is None else self._clock() - self.missing_since
 
     # -- the rules --------------------------------------------------------------------------------
+    def _note(self, level: str, text: str) -> None:
+        try:
+            self._log(level, text)
+        except Exception:  # noqa: BLE001 - a note must never stop the answering
+            pass
+
     def _head_only(self, reference: Any) -> bool:
         return self.spec_expected and reference is not None and getattr(reference, "spec", None) is None
 
@@ -227,7 +233,7 @@ class CommandPolicy:
         """The command answering the state at ``stamp_ns`` (cached), or None while it is held."""
         if self.first_state_ns is None:
             self.first_state_ns = stamp_ns
-            self._log("info", f"first state at sim t={stamp_ns * 1e-9:.6f} s: tracking the reference at the "
+            self._note("info", f"first state at sim t={stamp_ns * 1e-9:.6f} s: tracking the reference at the "
                               f"current sim time (see 'Late join and restart')")
         try:
             state, reason = (payload, "") if self._decode is None else self._decode(payload)
@@ -278,7 +284,7 @@ class CommandPolicy:
         except Exception as exc:  # noqa: BLE001 - a strategy error must not stop the loop
             self.counts["strategy_errors"] += 1
             if not self.last_error:
-                self._log("warning", f"strategy error at t={stamp_ns * 1e-9:.6f} s: {type(exc).__name__}: {exc}; "
+                self._note("warning", f"strategy error at t={stamp_ns * 1e-9:.6f} s: {type(exc).__name__}: {exc}; "
                                      f"zero commands while it lasts (strategy_errors on /diagnostics)")
             self.last_error = f"{type(exc).__name__}: {exc}"
             return self._zero(stamp_ns, "strategy_error")
@@ -299,5 +305,5 @@ class CommandPolicy:
         self.last_saturation = (f"t={stamp_ns * 1e-9:.6f} s: {out.saturated} -> v1={out.drive_velocity:g} m/s, "
                                 f"v2={out.steering_rate:g} rad/s")
         if first:
-            self._log("warning", f"command saturated at the bounds ({self.last_saturation}); counted on "
+            self._note("warning", f"command saturated at the bounds ({self.last_saturation}); counted on "
                                  f"/diagnostics as saturated_<bound>")

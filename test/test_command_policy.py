@@ -273,3 +273,13 @@ def test_a_reference_timeout_change_takes_effect():
     assert p.on_tick() is None
     clock.now += 3.0
     assert values(p.on_tick()) == (0.0, 0.0, "no_reference")
+
+
+def test_a_failing_log_never_stops_the_answering():
+    def broken_log(level, text):
+        raise ValueError("Logger severity cannot be changed between calls.")
+
+    p = CommandPolicy(Counting(1.0), Bounds(), TIMEOUT_S, log=broken_log)
+    p.on_reference(ReferenceKind.TRAJECTORY, Trajectory(10.0))
+    assert values(p.on_state(1 * MS, HOME)) == (1.0, 1 * MS * 1e-9, "")                  # the first-state note
+    assert values(p.on_state(2 * MS, (11.0, 0.0, 0.0, 0.0))) == (0.0, 0.0, "strategy_error")   # the error note

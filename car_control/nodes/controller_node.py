@@ -616,7 +616,11 @@ class ControllerNode(Node):
         self.cmd_pub.publish(self._sent_wire)
 
     def _log(self, level: str, text: str) -> None:
-        getattr(self.get_logger(), level)(text)
+        """The policy's notes in the node's log (one call site per severity, as rclpy requires)."""
+        if level == "warning":
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
 
     # -- timers -----------------------------------------------------------------------------------
     def _housekeeping(self) -> None:
