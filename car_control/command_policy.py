@@ -3,31 +3,60 @@
 One :class:`CommandPolicy` is used by the controller node (:mod:`car_control.nodes.controller_node`)
 and by the headless runner (:mod:`car_tools.headless`), so the two agree by construction. The law
 is :meth:`car_control.strategies.base.Strategy.safe_command`, evaluated at ``t = stamp_ns * 1e-9`` s
-(absolute sim time). The rules (design.md "Time and stepping"; the node's docstring for the topics):
+(absolute sim time). Counter names are the keys of the controller's ``/diagnostics``.
 
-- **Stamp cache** (lockstep): a state whose stamp equals the last answered one (the simulator
-  re-publishes while it waits) gets the cached command again (``resent``); the strategy is not
-  called (strategies have internal state).
-- **Stamp regression**: a stamp lower than the last answered one means a new run: the strategy is
-  reset (``stamp_regressions``).
-- **Hold** (lockstep): the first state without its reference waits up to ``reference_timeout_s``
-  WALL seconds (the injected ``clock``) for a latched reference arriving a moment after it; after
-  that, zero commands. A planner's bounded head of a trajectory, while its ``reference_spec`` is
-  expected (``spec_expected``), is held the same way and used after the wait
-  (``answered_from_head``).
-- **Zero commands**, each counted by reason in ``zero_reasons``: ``bad_state`` (undecodable),
-  ``refused_state`` (beyond the bounds, :func:`car_common.bounds.state_problem`; the strategy is
-  reset so a refused state never poisons a law), ``no_reference``, ``reference_stale``
-  (trajectory: ``t > end + reference_timeout_s``), ``non_finite_command``, ``strategy_error`` (the
-  law raised), ``stale_state`` (realtime: no state within ``state_timeout_s`` of the node clock).
-- **Saturation** is done by ``safe_command`` (clipped to the bounds) and counted here
-  (``saturated_commands``, ``saturations`` by bound, the first one logged).
-- **initialpose** (:meth:`on_initial_pose`): the strategy is reset and the next state answered anew.
-- **Late join**: a fresh policy answers the first state it gets at the current sim time; nothing
-  is replayed from sim time 0 (``first_state_ns`` records it).
-- **Realtime newest state**: states are kept, not answered, by :meth:`on_state`; :meth:`answer_latest`
-  answers the newest once (after a backlog the older ones are skipped). A state more than
-  :data:`STAMP_RESTART_NS` older than the newest one is a new run and replaces it.
+Stepping:
+
+- ``lockstep``: one strategy call per new state stamp. A state whose stamp equals the last answered
+  one (the simulator re-publishes while it waits) gets the cached command again without calling the
+  strategy (strategies have internal state; ``resent``). A stamp lower than the last one means a
+  new run: the strategy is reset (counted as ``stamp_regressions``).
+- ``realtime``: states are kept, not answered, by :meth:`CommandPolicy.on_state`;
+  :meth:`CommandPolicy.answer_latest` answers the newest paired state (one strategy call per new
+  state; after a backlog the older states are skipped). A state more than :data:`STAMP_RESTART_NS`
+  older than the newest is a new run and replaces it. A state older than ``state_timeout_s`` (node
+  clock, i.e. sim time; :meth:`CommandPolicy.on_tick`): a zero command stamped with the node's
+  time (``stale_state``); no state yet: nothing.
+
+References: a missing reference gives a zero command (v1 = 0, v2 = 0; ``no_reference``). In
+lockstep the first state without a reference is held (not answered) for up to
+``reference_timeout_s`` WALL seconds (the injected ``clock``), so a latched reference arriving a
+moment after the simulator's first state does not change the run (deterministic start); after that,
+zero commands. Our planner publishes a trajectory as its ``reference_spec`` (the whole reference,
+rebuilt exactly as headless builds it) plus a bounded head on ``reference_trajectory``; while only
+the head has arrived and a ``reference_spec`` publisher is on the graph (``spec_expected``), a
+state is held the same way, so no state is answered from the head (whose end may lie before the
+state's time); after ``reference_timeout_s`` the head is used (``answered_from_head``). A
+trajectory is stale once ``t > end + reference_timeout_s``: zero command (``reference_stale``).
+
+Guards (the input guard, design.md "Time and stepping", bounds of :mod:`car_common.bounds`):
+
+- a malformed or non-finite state (``dropped_state``, ``zero_bad_state``) and a state beyond the
+  bounds (outside the workspace, |phi| > max_steering_angle: ``dropped_state_<reason>``,
+  ``zero_refused_state``) is dropped, counted, named in ``last_drop_reason``, answered with a zero
+  command (lockstep never deadlocks) and the strategy is reset, so the next sane state is answered
+  exactly as a fresh strategy answers it: a refused state can never poison a law's internal state;
+- a command beyond max_speed / max_steering_rate is saturated (clipped to the bound) in
+  :meth:`Strategy.safe_command`, the same function for ROS and headless, counted as
+  ``saturated_commands`` / ``saturated_<bound>`` with ``last_saturation`` (a warning in the log
+  at the first one);
+- a strategy that raises (``strategy_error``, warned once) or returns a non-finite value
+  (``non_finite_command``) gives a zero command. Nothing returned is non-finite or beyond the bounds.
+
+``initialpose`` (:meth:`CommandPolicy.on_initial_pose`, the simulator's teleport): the strategy is
+reset (``initialpose_resets``) and the next state is answered anew, not with the command cached for
+the old pose; a pose the simulator refuses (non-finite, outside the workspace) is refused here too
+(``dropped_initialpose_<reason>``).
+
+Late join and restart (defined behaviour): a fresh policy (a controller that starts while a run is
+under way, or restarts after a crash) answers the first state it receives (in lockstep the
+simulator re-publishes the state it waits on every ``republish_period``) as soon as it holds the
+latched reference, tracking the reference AT THE CURRENT SIM TIME ``t = stamp_ns * 1e-9``
+(``first_state_ns``, noted in the log): the reference is indexed by absolute sim time, so the car
+is asked to be where the reference is now, not where it was when the run began. A law started far
+from its reference (or with a compensator that must catch up) may ask for more than the car can
+do: those first commands are saturated at the bounds and reported; the law's own convergence then
+takes over. Nothing is replayed from sim time 0.
 """
 from __future__ import annotations
 

@@ -1,10 +1,12 @@
 """Controller node (executable ``controller``): runs one registered strategy on the simulator's state.
 
-A thin ROS shell around :meth:`car_control.strategies.base.Strategy.safe_command`: it pairs
-``odom`` and ``joint_states`` by header stamp (exact integer nanoseconds), takes the reference its
-strategy needs, and answers each state on ``drive_cmd`` with ``(v1, v2)`` stamped like the state
-(the message of :func:`car_common.ros.messages.make_drive_cmd`, serialized by :mod:`car_common.ros.state_wire`); the law is evaluated at ``t = stamp_ns * 1e-9`` s
-(absolute sim time), exactly as the headless runner does.
+A thin ROS shell: it decodes ``odom`` and ``joint_states``, pairs them by header stamp (exact
+integer nanoseconds, :mod:`car_control.state_pairing`), hands states and references to a
+:class:`car_control.command_policy.CommandPolicy` (the answering rules around the strategy's
+:meth:`car_control.strategies.base.Strategy.safe_command`) and publishes the command it returns on
+``drive_cmd``: ``(v1, v2)`` stamped like the state (the message of
+:func:`car_common.ros.messages.make_drive_cmd`, serialized by :mod:`car_common.ros.state_wire`); the
+law is evaluated at ``t = stamp_ns * 1e-9`` s (absolute sim time), exactly as the headless runner does.
 
 Parameters (``--ros-args -p name:=value`` or ``--params-file config/strategies/<name>.yaml``):
 
@@ -52,59 +54,21 @@ A trajectory from another publisher (no spec, or not the head of the spec in use
 as received. Publishes ``drive_cmd`` (reliable, depth 100) and
 ``/diagnostics`` (status ``controller``, 2 Hz wall time and at every switch).
 
-Stepping:
-
-- ``lockstep``: one strategy call per new state stamp. A state whose stamp equals the last answered
-  one (the simulator re-publishes while it waits) gets the cached command again without calling the
-  strategy (strategies have internal state). A stamp lower than the last one means a new run: the
-  strategy is reset (counted as ``stamp_regressions``).
-- ``realtime``: states are answered as they come: every message that has arrived is taken, then
-  the newest paired state is answered (one strategy call per new state; after a backlog the older
-  states are skipped). A state older than ``state_timeout`` (node clock, i.e. sim time; checked
-  every 10 ms of wall time): a zero command stamped with the node's time; no state yet: nothing.
-
-References: a missing reference gives a zero command (v1 = 0, v2 = 0). In lockstep the first state
-without a reference is held (not answered) for up to ``reference_timeout`` WALL seconds, so a
-latched reference arriving a moment after the simulator's first state does not change the run
-(deterministic start); after that, zero commands. Our planner publishes a trajectory as its
-``reference_spec`` (the whole reference, rebuilt exactly as headless builds it) plus a bounded head
-on ``reference_trajectory`` (:mod:`car_control.reference_messages`); while only the head has
-arrived and a ``reference_spec`` publisher is on the graph, a state is held the same way, so no
-state is answered from the head (whose end may lie before the state's time); after
-``reference_timeout`` the head is used (``answered_from_head``). A trajectory is stale once
-``t > end + reference_timeout``: zero command. Malformed references (empty, non-finite,
-non-monotonic times) are dropped and counted, the previous one stays in use.
-
-Guards (the input guard, design.md "Time and stepping", bounds of :mod:`car_common.bounds`):
-
-- a malformed or non-finite state (``dropped_state``) and a state beyond the bounds (outside the
-  workspace, |phi| > max_steering_angle: ``dropped_state_<reason>``) is dropped, counted, named in
-  ``last_drop_reason``, answered with a zero command (``zero_refused_state``; lockstep never
-  deadlocks) and the strategy is reset, so the next sane state is answered exactly as a fresh
-  strategy answers it: a refused state can never poison a law's internal state;
-- a reference with a point outside the workspace is dropped (``dropped_<kind>_workspace_bound``),
-  the previous one stays in use;
-- a command beyond max_speed / max_steering_rate is saturated (clipped to the bound) in
-  :meth:`Strategy.safe_command`, the same function the headless runner uses (so ROS stays bit-equal
-  to headless), counted as ``saturated_commands`` / ``saturated_<bound>`` with ``last_saturation``;
-- a strategy that raises or returns a non-finite value gives a zero command (reported).
-Nothing this node publishes is non-finite or beyond its bounds. Set the same bounds on the
+Answering: :class:`car_control.command_policy.CommandPolicy`, the same rules the headless runner
+uses (its module docstring is the full statement). In short: ``lockstep`` answers each new state
+stamp once (a re-published stamp gets the cached command; a lower stamp is a new run, the strategy
+reset); ``realtime`` answers the newest paired state (every message that has arrived is taken
+first), and a zero command stamped with the node's time when no state came within
+``state_timeout`` (checked every 10 ms of wall time). A missing reference holds the first state
+(lockstep) up to ``reference_timeout`` WALL seconds, then zero commands; a stale trajectory, a bad
+or out-of-bounds state (dropped, the strategy reset) and a failing law give zero commands, counted
+by reason (``zero_<reason>``); saturation at the bounds is counted (``saturated_*``); an
+``initialpose`` (geometry_msgs/PoseWithCovarianceStamped, the simulator's teleport) resets the
+strategy; a controller that joins late or restarts tracks the reference at the CURRENT sim time.
+Malformed references (empty, non-finite, non-monotonic times) and references with a point outside
+the workspace (``dropped_<kind>_workspace_bound``) are dropped and counted, the previous one stays
+in use. Nothing this node publishes is non-finite or beyond its bounds. Set the same bounds on the
 simulator, which drops (not clips) commands beyond its own.
-
-``initialpose`` (geometry_msgs/PoseWithCovarianceStamped, the simulator's teleport): the strategy
-is reset (``initialpose_resets``) and the next state is answered anew, not with the command cached
-for the old pose; a pose the simulator refuses (non-finite, outside the workspace) is refused here
-too (``dropped_initialpose_<reason>``).
-
-Late join and restart (defined behaviour): a controller that starts while a run is under way, or
-restarts after a crash, has a fresh strategy; it answers the first state it receives (in lockstep
-the simulator re-publishes the state it waits on every ``republish_period``) as soon as it holds
-the latched reference, tracking the reference AT THE CURRENT SIM TIME ``t = stamp_ns * 1e-9``: the
-reference is indexed by absolute sim time, so the car is asked to be where the reference is now,
-not where it was when the run began. A law started far from its reference (or with a compensator
-that must catch up) may ask for more than the car can do: those first commands are saturated at
-the bounds and reported (``saturated_*``, a warning in the log at the first one); the law's own
-convergence then takes over. Nothing is replayed from sim time 0.
 """
 from __future__ import annotations
 
@@ -126,7 +90,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from car_common.bounds import WORKSPACE_BOUND, Bounds, reference_points_problem
+from car_common.bounds import WORKSPACE_BOUND, reference_points_problem
 from car_control import strategies as registry
 from car_control.command_policy import Command, CommandPolicy
 from car_control.reference_messages import (SPEC_TOPIC, is_head_of, msg_to_goal, msg_to_path, msg_to_trajectory,
@@ -434,8 +398,9 @@ class ControllerNode(Node):
                 self._publish(self._answer(*held, allow_hold=True))
 
     # -- the names the parameter code above reads and writes, kept in the policy -----------------
-    # (The parameter code predates the policy; once it calls ``self._publish(self.policy.switch(new))``
-    # on a switch, only ``values`` and ``strategy`` are left here.)
+    # (The parameter code predates the policy. Once its switch is ``self._publish(self.policy.switch(new))``,
+    # ``kind``, ``_held``, ``_missing_since``, ``_last_stamp`` and ``_answer`` can go; ``values``
+    # stays: it carries the timeouts to the policy.)
     policy: CommandPolicy | None = None   # built once the parameters are read (__init__)
 
     @property
@@ -469,25 +434,10 @@ class ControllerNode(Node):
         if self.policy is not None:
             self.policy.kind = kind
 
-    @property
-    def _held(self) -> tuple[int, Any] | None:
-        return self.policy.held
-
-    @_held.setter
-    def _held(self, held: tuple[int, Any] | None) -> None:
-        self.policy.held = held
-
-    @property
-    def _missing_since(self) -> float | None:
-        return self.policy.missing_since
-
-    @_missing_since.setter
-    def _missing_since(self, since: float | None) -> None:
-        self.policy.missing_since = since
-
-    @property
-    def _last_stamp(self) -> int | None:
-        return self.policy.last_stamp
+    _held = property(lambda self: self.policy.held, lambda self, held: setattr(self.policy, "held", held))
+    _missing_since = property(lambda self: self.policy.missing_since,
+                              lambda self, since: setattr(self.policy, "missing_since", since))
+    _last_stamp = property(lambda self: self.policy.last_stamp)
 
     def _answer(self, stamp: int, payload: Any, allow_hold: bool) -> Command | None:
         return self.policy.answer(stamp, payload, allow_hold)
