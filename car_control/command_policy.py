@@ -285,7 +285,7 @@ class CommandPolicy:
             t = stamp_ns * 1e-9
             # A planner's bounded head without its spec yet: wait for the spec as for a missing
             # reference, so no state is answered from the head's end.
-            head_only = self._head_only(reference)
+            head_only = self.spec_expected and reference is not None and getattr(reference, "spec", None) is None
             if reference is None or head_only:
                 now = self._clock()
                 if self.missing_since is None:
@@ -309,7 +309,10 @@ class CommandPolicy:
                 self._count_guards(stamp_ns, out.guard)
             if out.saturated:
                 self._count_saturation(stamp_ns, out)
-            return self._cache(Command(stamp_ns, v1, v2, "", out))
+            command = self.last_command = Command(stamp_ns, v1, v2, "", out)
+            self.last_stamp = stamp_ns
+            self.counts["commands"] += 1
+            return command
         except Exception as exc:  # noqa: BLE001 - a strategy error must not stop the loop
             self.counts["strategy_errors"] += 1
             if not self.last_error:

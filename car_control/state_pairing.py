@@ -76,7 +76,7 @@ class StatePairing(Generic[Odom, Joints]):
     @staticmethod
     def _meet(mine: HalfBuffer, other: HalfBuffer, stamp_ns: int, half: Any) -> Any | None:
         """The other half at ``stamp_ns`` if it waits (taken), else ``half`` waits in ``mine``."""
-        found = other.take(stamp_ns)
+        found = other.waiting.pop(stamp_ns, None)
         if found is None:
             mine.keep(stamp_ns, half)
         return found
