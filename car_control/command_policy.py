@@ -63,12 +63,15 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
-from typing import Any, Callable, NamedTuple
+from typing import TYPE_CHECKING, Any, Callable, NamedTuple
 
 from car_common.bounds import Bounds, pose_problem, state_problem
 from car_common.frames import quaternion_to_yaw
 from car_common.types import State
 from car_control.reference_types import ReferenceKind
+
+if TYPE_CHECKING:
+    from car_control.strategies.base import Strategy, StrategyOutput
 
 #: Realtime: a state this much older than the newest one is a new run, ns.
 STAMP_RESTART_NS = 1_000_000_000
@@ -86,7 +89,7 @@ class Command(NamedTuple):
     drive_velocity: float    # v1, m/s
     steering_rate: float     # v2, rad/s
     reason: str = ""         # why it is a zero command; "" when the law gave it
-    output: Any = None       # the law's StrategyOutput (None for a zero command)
+    output: StrategyOutput | None = None   # the law's output (None for a zero command)
 
 
 def _no_log(level: str, text: str) -> None:
@@ -98,12 +101,12 @@ class CommandPolicy:
 
     ``decode`` turns the payload handed to :meth:`on_state` into a state (None: the payload is the
     state ``(x, y, theta, phi)``); ``clock`` is the wall clock of the hold (s); ``log`` receives
-    the first-state and first-saturation notes.
+    the notes (first state, first saturation, first strategy error).
     """
 
-    def __init__(self, strategy: Any, bounds: Bounds, reference_timeout_s: float, state_timeout_s: float = math.inf,
-                 lockstep: bool = True, decode: Decode | None = None, clock: Callable[[], float] = time.monotonic,
-                 log: Log = _no_log) -> None:
+    def __init__(self, strategy: Strategy, bounds: Bounds, reference_timeout_s: float,
+                 state_timeout_s: float = math.inf, lockstep: bool = True, decode: Decode | None = None,
+                 clock: Callable[[], float] = time.monotonic, log: Log = _no_log) -> None:
         self.strategy = strategy
         self.kind = ReferenceKind(strategy.reference_kind)
         self.bounds = bounds
@@ -122,7 +125,7 @@ class CommandPolicy:
         self.held: tuple[int, Any] | None = None     # lockstep: a state waiting for its reference
         self.missing_since: float | None = None      # wall s, since the reference is missing
         self.first_state_ns: int | None = None
-        self.last_output: Any = None                 # the law's latest StrategyOutput
+        self.last_output: StrategyOutput | None = None   # the law's latest output
         self.counts: Counter[str] = Counter()        # states, commands, resent, strategy_calls, ...
         self.zero_reasons: Counter[str] = Counter()
         self.dropped: Counter[str] = Counter()
@@ -192,7 +195,7 @@ class CommandPolicy:
             return self.answer(latest[0], latest[1], allow_hold=False)
         return None
 
-    def switch(self, strategy: Any) -> Command | None:
+    def switch(self, strategy: Strategy) -> Command | None:
         """Use ``strategy`` from now on (a fresh one); the answer to a held state, if any. A
         re-published state already answered keeps its cached command."""
         self.strategy, self.kind = strategy, ReferenceKind(strategy.reference_kind)
@@ -329,7 +332,7 @@ class CommandPolicy:
                 first[g] = stamp_ns
         self.last_guard = guard
 
-    def _count_saturation(self, stamp_ns: int, out: Any) -> None:
+    def _count_saturation(self, stamp_ns: int, out: StrategyOutput) -> None:
         first = not self.saturations
         self.counts["saturated_commands"] += 1
         for what in out.saturated.split():

@@ -33,10 +33,6 @@ class HalfBuffer:
     def __len__(self) -> int:
         return len(self.waiting)
 
-    def take(self, stamp_ns: int) -> Any | None:
-        """The half waiting at ``stamp_ns`` (removed), or None."""
-        return self.waiting.pop(stamp_ns, None)
-
     def keep(self, stamp_ns: int, half: Any) -> None:
         """Wait for the other half; beyond the capacity the oldest waiting half is dropped."""
         waiting = self.waiting

@@ -165,7 +165,7 @@ def test_the_controllers_answering_rules_run_headless_too(monkeypatch, capsys):
                 raise RuntimeError("law exploded")
             return super().command(t, state, reference)
 
-    monkeypatch.setattr(headless, "make_strategy", lambda name, l, gains: Failing(l, gains))
+    monkeypatch.setattr(headless, "make_strategy", lambda name, wheelbase, gains: Failing(wheelbase, gains))
     arrays, guards, _, _ = simulate(_scenario(duration=0.5, period=0.01))
     t = arrays["t"]
     failing = (t >= 0.2) & (t < 0.3)
