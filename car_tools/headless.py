@@ -19,12 +19,12 @@ from typing import Any
 import numpy as np
 
 from car_common.bounds import DEFAULT_BOUNDS
+from car_common.frames import through_quaternion
+from car_common.types import DriveCommand
 from car_control.command_policy import CommandPolicy
 from car_control.reference_builder import build_reference_from_spec
 from car_control.reference_types import ReferenceKind
 from car_control.strategies import make_strategy
-from car_common.frames import through_quaternion
-from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle
 
 
@@ -93,7 +93,7 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
     step = vehicle.step
     answer = policy.on_state
     yaw = through_quaternion
-    Command = DriveCommand
+    drive = DriveCommand
     report_every = max(1, n // 10)
     keep = diagnostics is not None
     diagnostics_every = max(1, int(round(DIAGNOSTICS_PERIOD / period)))
@@ -118,7 +118,7 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
         if keep and k % diagnostics_every == 0:
             diagnostics.append((t, last))
         if k < steps:
-            step(Command(v1, v2), period)
+            step(drive(v1, v2), period)
         if progress and k % report_every == 0:
             print(f"  {scenario.name}: t = {t:.1f} / {scenario.duration:g} s", file=sys.stderr, flush=True)
     loop_seconds = time.perf_counter() - start
@@ -135,8 +135,8 @@ def run_headless(scenario: Any, out_dir: Path | None, figures: bool = True, prog
     Outputs (see :func:`car_tools.report.write_run_outputs`): ``trajectory.csv``, ``metrics.json``,
     ``scenario.yaml`` and, with ``figures``, the PNG figures.
     """
-    from car_tools.report import analyse, write_run_outputs
     from car_tools.metrics import json_safe
+    from car_tools.report import analyse, write_run_outputs
 
     t0 = time.perf_counter()
     wheelbase = scenario.vehicle.wheelbase
