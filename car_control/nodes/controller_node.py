@@ -54,21 +54,15 @@ A trajectory from another publisher (no spec, or not the head of the spec in use
 as received. Publishes ``drive_cmd`` (reliable, depth 100) and
 ``/diagnostics`` (status ``controller``, 2 Hz wall time and at every switch).
 
-Answering: :class:`car_control.command_policy.CommandPolicy`, the same rules the headless runner
-uses (its module docstring is the full statement). In short: ``lockstep`` answers each new state
-stamp once (a re-published stamp gets the cached command; a lower stamp is a new run, the strategy
-reset); ``realtime`` answers the newest paired state (every message that has arrived is taken
-first), and a zero command stamped with the node's time when no state came within
-``state_timeout`` (checked every 10 ms of wall time). A missing reference holds the first state
-(lockstep) up to ``reference_timeout`` WALL seconds, then zero commands; a stale trajectory, a bad
-or out-of-bounds state (dropped, the strategy reset) and a failing law give zero commands, counted
-by reason (``zero_<reason>``); saturation at the bounds is counted (``saturated_*``); an
-``initialpose`` (geometry_msgs/PoseWithCovarianceStamped, the simulator's teleport) resets the
-strategy; a controller that joins late or restarts tracks the reference at the CURRENT sim time.
-Malformed references (empty, non-finite, non-monotonic times) and references with a point outside
-the workspace (``dropped_<kind>_workspace_bound``) are dropped and counted, the previous one stays
-in use. Nothing this node publishes is non-finite or beyond its bounds. Set the same bounds on the
-simulator, which drops (not clips) commands beyond its own.
+Answering: :class:`car_control.command_policy.CommandPolicy`, the rules the headless runner uses
+too (its docstring states them): a stamp answered once (re-published: the cached command; lower: a
+new run), realtime answers the newest state, a missing reference holds the first state up to
+``reference_timeout`` wall s; zero commands (``zero_<reason>``) for a missing or stale reference, a
+bad or out-of-bounds state, a failing law, a stale state (realtime); saturation counted;
+``initialpose`` resets the strategy; a late join tracks the reference at the current sim time.
+Malformed references and references with a point outside the workspace
+(``dropped_<kind>_workspace_bound``) are dropped, the previous one stays in use. Nothing published
+is non-finite or beyond the bounds (set the same bounds on the simulator, which drops commands).
 """
 from __future__ import annotations
 
@@ -431,7 +425,7 @@ class ControllerNode(Node):
 
     @kind.setter
     def kind(self, kind: ReferenceKind) -> None:
-        if self.policy is not None:
+        if self.policy is not None:   # before, the policy takes it from the strategy
             self.policy.kind = kind
 
     _held = property(lambda self: self.policy.held, lambda self, held: setattr(self.policy, "held", held))
@@ -517,10 +511,8 @@ class ControllerNode(Node):
         self._publish(self.policy.on_reference(kind, reference, spec_expected))
 
     def _on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
-        """The car was teleported (the simulator resets it on the same message): reset the strategy,
-        so its internal state (compensators, sampled gains) starts afresh from the new pose, and
-        answer the next state anew (not with the command cached for the old pose). A pose the
-        simulator refuses (non-finite, outside the workspace) is refused here too."""
+        """The car was teleported (the simulator resets it on the same message): the strategy starts
+        afresh (:meth:`CommandPolicy.on_initial_pose`, which refuses what the simulator refuses)."""
         p = msg.pose.pose
         q = p.orientation
         if self.policy.on_initial_pose(p.position.x, p.position.y, q.x, q.y, q.z, q.w):
@@ -579,10 +571,9 @@ class ControllerNode(Node):
 
     def _on_control_tick(self) -> None:
         """Realtime (every ``REALTIME_SERVICE_PERIOD`` of wall time): a zero command when no state
-        came within ``state_timeout`` of the node's clock (sim time). Before the first state
-        nothing is sent: there is nothing to answer (the simulator's watchdog holds the car), and
-        a realtime simulator starting its clock takes the first command as the answer to its
-        first state."""
+        came within ``state_timeout`` of the node's clock (sim time); none before the first state
+        (the simulator's watchdog holds the car; a realtime simulator starting its clock takes the
+        first command as the answer to its first state)."""
         self._publish(self.policy.on_tick(self.get_clock().now().nanoseconds))
 
     def publish_diagnostics(self) -> None:
