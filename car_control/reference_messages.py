@@ -65,7 +65,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 
 from car_control.reference_types import Goal
 from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
-from car_common.ros.messages import ns_to_time, time_to_ns
+from car_common.ros.codecs import ns_to_time, time_to_ns
 
 BASE_JOINT = "base_link"
 FRAME_ID = "odom"

@@ -27,7 +27,7 @@ from car_control.reference_builder import build_reference_from_spec
 from car_control.strategies import make_strategy
 from car_common.frames import quaternion_to_yaw, through_quaternion
 from car_common.ros.qos import STREAM_QOS
-from car_common.ros.messages import make_drive_cmd, parse_drive_cmd, time_to_ns
+from car_common.ros.codecs import make_drive_cmd, parse_drive_cmd, time_to_ns
 from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle
 from car_tools.ros_run import controller_args, planner_args, simulator_args

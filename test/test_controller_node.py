@@ -30,7 +30,7 @@ from car_control.reference_messages import goal_to_msg, trajectory_to_msg
 from car_control.reference_types import Goal
 from car_control.strategies import BUILTIN_STRATEGIES, make_strategy, strategy_class
 from car_common.frames import through_quaternion
-from car_common.ros.messages import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
+from car_common.ros.codecs import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
 from car_common.types import Measurement
 from car_tools.processes import ProcessGroup, ros_environment, wait_until
 

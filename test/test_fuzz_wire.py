@@ -1,4 +1,4 @@
-"""Fuzzing the hot-path CDR decoders and encoders of car_common.ros.state_wire with hypothesis.
+"""Fuzzing the hot-path CDR decoders and encoders of car_common.ros.codecs with hypothesis.
 
 Random bytes, truncated and bit-flipped valid messages: every decoder returns None or a decode of
 the right shape, and never raises. Valid messages (any stamp, frame ids, joint names in any
@@ -18,8 +18,8 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from car_common.ros.state_wire import (ClockEncoder, JointStateEncoder, JointStateFields, OdomEncoder,  # noqa: E402
-                                OdomPose, decode_joint_state, decode_odom)
+from car_common.ros.codecs import (ClockEncoder, JointStateEncoder, JointStateFields, OdomEncoder,  # noqa: E402
+                                   OdomPose, decode_joint_state, decode_odom)
 
 DECODERS = (decode_odom, decode_joint_state)
 SHAPES = {decode_odom: OdomPose, decode_joint_state: JointStateFields}

@@ -16,7 +16,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from car_common.bounds import DEFAULT_BOUNDS
-from car_common.ros.messages import make_drive_cmd, time_to_ns
+from car_common.ros.codecs import make_drive_cmd, time_to_ns
 from car_tools.ros_run import controller_args, planner_args
 from car_tools.scenario import load_scenario
 

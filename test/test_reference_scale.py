@@ -19,7 +19,7 @@ from car_control.reference_builder import build_reference
 from car_control.reference_messages import trajectory_to_msg
 from car_control.strategies import make_strategy
 from car_common.frames import through_quaternion
-from car_common.ros.messages import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
+from car_common.ros.codecs import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
 from car_common.types import Measurement
 
 pytestmark = pytest.mark.ros

@@ -10,7 +10,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from car_common.frames import quaternion_to_yaw
-from car_common.ros.messages import make_drive_cmd, time_to_ns
+from car_common.ros.codecs import make_drive_cmd, time_to_ns
 from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle, VehicleConfig
 from car_tools.processes import node_command

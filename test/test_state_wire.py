@@ -8,7 +8,7 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from car_common.ros.state_wire import decode_joint_state, decode_odom
+from car_common.ros.codecs import decode_joint_state, decode_odom
 
 
 def random_odom(rng: random.Random) -> Odometry:
@@ -83,8 +83,8 @@ def test_encoders_write_what_rclpy_reads_back_as_the_same_message():
     from rosgraph_msgs.msg import Clock
 
     from car_common.frames import yaw_to_quaternion
-    from car_common.ros.messages import make_drive_cmd, make_joint_states, make_odom
-    from car_common.ros.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder
+    from car_common.ros.codecs import (ClockEncoder, JointStateEncoder, OdomEncoder, make_drive_cmd, make_joint_states,
+                                      make_odom)
     from car_common.types import Measurement
 
     rng = random.Random(4)
@@ -106,3 +106,40 @@ def test_encoders_write_what_rclpy_reads_back_as_the_same_message():
         c = Clock()
         c.clock.sec, c.clock.nanosec = stamp // 10**9, stamp % 10**9
         assert deserialize_message(clock_enc.encode(stamp), Clock) == c
+
+
+def test_the_two_interfaces_speak_the_contract_to_each_other():
+    """WorldWire (simulator) and ControlWire (controller): a measurement encoded by one side is
+    the messages make_odom/make_joint_states build and the state the other side decodes; a
+    command encoded by the controller is what the simulator decodes, stamp included."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from car_common.frames import quaternion_to_yaw
+    from car_common.ros.codecs import ControlWire, WorldWire, make_drive_cmd, make_joint_states, make_odom
+    from car_common.types import DriveCommand, Measurement
+
+    rng = random.Random(5)
+    world, control = WorldWire("odom", "base_link", 1 / 0.3), ControlWire()
+    for _ in range(200):
+        stamp = rng.randint(0, 10**12)
+        m = Measurement(*(rng.uniform(-3, 3) for _ in range(8)))
+        odom, joints = world.encode_odom(stamp, m), world.encode_joint_states(stamp, m)
+        assert deserialize_message(odom, Odometry) == make_odom(stamp, m)
+        assert deserialize_message(joints, JointState) == make_joint_states(stamp, m, 1 / 0.3)
+        assert deserialize_message(world.encode_clock(stamp), Clock).clock.nanosec == stamp % 10**9
+        o, j = control.decode_odom(odom), control.decode_joint_states(joints)
+        assert o.stamp_ns == j.stamp_ns == stamp
+        state, reason = control.state(o, j)
+        assert reason == "" and state == (m.x, m.y, quaternion_to_yaw(o.qx, o.qy, o.qz, o.qw), m.phi)
+        v1, v2 = rng.uniform(-5, 5), rng.uniform(-5, 5)
+        assert world.decode_drive_cmd(control.encode_command(stamp, v1, v2)) == (DriveCommand(v1, v2), stamp, "")
+        assert world.decode_drive_cmd(serialize_message(make_drive_cmd(stamp, v1, 0.0, 0.25))) == (
+            DriveCommand(v1, 0.0, 0.25), stamp, "")
+    assert world.decode_drive_cmd(b"\x00\x01") == (None, 0, "malformed")
+    assert world.decode_drive_cmd(control.encode_command(1, math.nan, 0.0)) == (None, 0, "non_finite")
+    bad = serialize_message(JointState(name=["drive"], velocity=[1.0]))
+    assert world.decode_drive_cmd(bad) == (None, 0, "malformed")
+    js = control.decode_joint_states(serialize_message(JointState(name=["rear_wheel"], position=[1.0])))
+    assert control.state(control.decode_odom(odom), js)[0] is None

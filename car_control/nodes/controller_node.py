@@ -138,8 +138,8 @@ from car_common.ros.startup import create_node, freeze_heap
 from car_common.frames import quaternion_to_yaw
 from car_common.ros.params import Param, bound_params, bounds_from, check_value, coerce, one_of, positive
 from car_common.ros.qos import LATCHED, STATE_QOS, STREAM_QOS
-from car_common.ros.messages import DRIVE, STEERING, state_from_fields
-from car_common.ros.state_wire import JointStateEncoder, JointStateFields, OdomPose, decode_joint_state, decode_odom
+from car_common.ros.codecs import (DRIVE, STEERING, JointStateEncoder, JointStateFields, OdomPose, decode_joint_state,
+                                  decode_odom, state_from_fields)
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
 MODES = (LOCKSTEP, REALTIME)
