@@ -17,19 +17,17 @@ import os
 import re
 import signal
 import sys
-import time
 from datetime import datetime
 from pathlib import Path
 from typing import Any, Callable
 
 import rclpy
-import rclpy.executors
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from car_common.ros.fast_wait import SubscriptionPoller
+from car_common.ros import loops
 from car_bag import qos as qos_yaml
 from car_bag import schemas
 from car_bag.writer import COMPRESSIONS, BagWriter, compression_type
@@ -231,53 +229,19 @@ class RecorderNode(Node):
 
 def spin_batched(node: "RecorderNode", stop: Callable[[], bool], batch_period: float = 0.005,
                  drain_quiet: float = 0.3, drain_max: float = 2.0) -> None:
-    """Spin the recorder so that each wake-up takes many messages, until ``stop()``; then drain.
+    """Spin the recorder so that each wake-up takes many messages, until ``stop()``; then drain
+    (:func:`car_common.ros.loops.spin_batched` on the recorded topics' subscriptions).
 
     Waking once per message costs the executor's wait-set round trip for every message (~0.3 ms
     in rclpy), which at 4000 msg/s takes a core from the loop being recorded. Instead the
-    recorder waits on its subscriptions only (SubscriptionPoller), takes everything queued, then
-    sleeps ``batch_period``; the queues (depth ``qos_depth``) hold what arrives meanwhile.
+    recorder waits on its subscriptions only, takes everything queued, then sleeps
+    ``batch_period``; the queues (depth ``qos_depth``) hold what arrives meanwhile.
     When asked to stop it keeps taking until nothing has arrived for ``drain_quiet`` seconds, so
     what was queued (or still in flight) when the signal came is in the bag too; and at most
     ``drain_max`` seconds, so publishers that go on publishing (a live system, another run on the
     domain) cannot keep it from closing the bag.
     """
-    executor = rclpy.executors.SingleThreadedExecutor()
-    executor.add_node(node)
-    poller: SubscriptionPoller | None = None
-    known = -1
-    quiet_since: float | None = None
-    stop_since: float | None = None
-    while rclpy.ok():
-        subs = list(node.subscriptions_by_topic.values())
-        # With use_sim_time the node clock follows /clock through the time source's own
-        # subscription: take it first in every batch so log times are current.
-        clock_sub = getattr(node._time_source, "_clock_sub", None)
-        if clock_sub is not None:
-            subs.insert(0, clock_sub)
-        if len(subs) != known:
-            known = len(subs)
-            poller = SubscriptionPoller(node, subs, executor, service_period=0.02) if subs else None
-        stopping = stop()
-        if poller is None:
-            if stopping:
-                return
-            executor.spin_once(timeout_sec=0.05)
-            continue
-        handled = poller.poll(0.02 if stopping else 0.05, service=not stopping)
-        if stopping:
-            now = time.monotonic()
-            stop_since = now if stop_since is None else stop_since
-            if now - stop_since >= drain_max:
-                return
-            if handled:
-                quiet_since = None
-            elif quiet_since is None:
-                quiet_since = now
-            elif now - quiet_since >= drain_quiet:
-                return
-        else:
-            time.sleep(batch_period)
+    loops.spin_batched(node, node.subscriptions_by_topic.values, stop, batch_period, drain_quiet, drain_max)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from car_common.contract import DIAGNOSTICS, DRIVE_CMD, ODOM
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", default="fig05_approxlin_sinusoid",
@@ -101,7 +103,7 @@ def _wait_for_reference(node, timeout: float) -> None:
             if st.name == "controller" and any(kv.key == "reference" and kv.value == "ok" for kv in st.values):
                 seen["ok"] = True
 
-    sub = node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    sub = node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diag, 10)
     deadline = time.monotonic() + timeout
     while not seen["ok"] and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
@@ -118,7 +120,7 @@ def realtime_loop(seconds: float, processes, period: float = 0.001) -> dict:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from car_common.ros.fast_wait import SubscriptionPoller
+    from car_common.ros.loops import SubscriptionPoller
     from car_tools.ros_run import controller_args, planner_args
     from car_tools.scenario import load_scenario
 
@@ -153,8 +155,8 @@ def realtime_loop(seconds: float, processes, period: float = 0.001) -> dict:
         if t is not None:
             latencies.append(now - t)
 
-    subs = [node.create_subscription(Odometry, "odom", on_odom, qos, raw=True),
-            node.create_subscription(JointState, "drive_cmd", on_cmd, qos, raw=True)]
+    subs = [node.create_subscription(Odometry, ODOM, on_odom, qos, raw=True),
+            node.create_subscription(JointState, DRIVE_CMD, on_cmd, qos, raw=True)]
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     poller = SubscriptionPoller(node, subs, executor, service_period=0.5)
@@ -170,6 +172,7 @@ def realtime_loop(seconds: float, processes, period: float = 0.001) -> dict:
     while time.monotonic() < end:
         poller.poll(0.02)
     wall = time.monotonic() - wall0
+    poller.close()
     cpu = {name: 100.0 * (_cpu_seconds(p.pid) - cpu0[name]) / wall
            for name, p in (("simulator", sim), ("controller", controller))}
     states_seen = len(odom_times)

@@ -17,6 +17,8 @@ import struct
 import sys
 import time
 
+from car_common.contract import CLOCK, DRIVE_CMD, JOINT_STATES, ODOM
+
 ECHO_PEER = r'''
 import rclpy, sys
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -95,15 +97,15 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from car_common.ros.fast_wait import SubscriptionPoller
-    from car_common.ros.messages import make_drive_cmd
+    from car_common.ros.loops import SubscriptionPoller
+    from car_common.ros.codecs import make_drive_cmd
 
     duration = steps * control_period
     processes.start_node("simulator", ["-p", f"control_period:={control_period}", "-p", f"duration:={duration}",
                                        "-p", "wait_for_subscribers:=1", "-p", "mode:=lockstep"])
     node = rclpy.create_node("echo_controller")
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-    pub = node.create_publisher(JointState, "drive_cmd", qos)
+    pub = node.create_publisher(JointState, DRIVE_CMD, qos)
     pending: dict[int, int] = {}
     state = {"answered": 0, "first": None, "last": None, "last_stamp": -1}
 
@@ -123,10 +125,10 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
         state["answered"] += 1
         pub.publish(make_drive_cmd(stamp, 0.0, 0.0))
 
-    subs = [node.create_subscription(Odometry, "odom", on_state, qos, raw=True),
-            node.create_subscription(JointState, "joint_states", on_state, qos, raw=True)]
+    subs = [node.create_subscription(Odometry, ODOM, on_state, qos, raw=True),
+            node.create_subscription(JointState, JOINT_STATES, on_state, qos, raw=True)]
     # A /clock listener like every use_sim_time node has (serviced off the hot path).
-    node.create_subscription(Clock, "/clock", lambda msg: None,
+    node.create_subscription(Clock, CLOCK, lambda msg: None,
                              QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
@@ -135,6 +137,7 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
     sim = processes.procs[-1][1]
     while sim.poll() is None and time.monotonic() < deadline:
         poller.poll(0.2)
+    poller.close()
     executor.remove_node(node)
     node.destroy_node()
     if state["answered"] < steps:

@@ -109,8 +109,12 @@ class SubscriptionWaitSet:
             handled += 1
 
     def destroy(self) -> None:
-        """Unregister the signal guard condition (the wait set goes with the object)."""
-        self._signal.destroy()
+        """Unregister the signal guard condition (the wait set goes with the object); safe to
+        call twice and after the context has been shut down."""
+        try:
+            self._signal.destroy()
+        except Exception:  # noqa: BLE001 - InvalidHandle or ValueError: already destroyed
+            pass
 
 
 def take_raw(sub, msg_class) -> tuple | None:

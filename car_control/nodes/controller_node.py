@@ -138,6 +138,7 @@ from car_common.ros.startup import create_node, freeze_heap
 from car_common.frames import quaternion_to_yaw
 from car_common.ros.params import Param, bound_params, bounds_from, check_value, coerce, one_of, positive
 from car_common.ros.qos import LATCHED, STATE_QOS, STREAM_QOS
+from car_common.ros.loops import SubscriptionPoller, spin_answering, spin_lockstep
 from car_common.ros.codecs import (DRIVE, STEERING, JointStateEncoder, JointStateFields, OdomPose, decode_joint_state,
                                   decode_odom, state_from_fields)
 
@@ -806,7 +807,7 @@ class ControllerNode(Node):
             self.last_error = f"diagnostics: {type(exc).__name__}: {exc}"
 
 
-def run_realtime(node: ControllerNode, executor, poller) -> None:
+def run_realtime(node: ControllerNode, executor, poller: SubscriptionPoller) -> None:
     """Realtime: answer states as they come, at any rate.
 
     The poller waits on ``odom`` and ``joint_states`` alone and takes every message that has
@@ -815,33 +816,20 @@ def run_realtime(node: ControllerNode, executor, poller) -> None:
     Every ``REALTIME_SERVICE_PERIOD`` the executor serves the rest (``/clock`` for the node
     clock, references, parameters, diagnostics) and the stale-state check runs.
     """
-    next_service = 0.0
-    while rclpy.ok():
-        poller.poll(REALTIME_SERVICE_PERIOD, service=False)
-        node.answer_latest()
-        now = time.monotonic()
-        if now >= next_service:
-            next_service = now + REALTIME_SERVICE_PERIOD
-            for _ in range(2):  # /clock and one other callback per pass
-                executor.spin_once(timeout_sec=0)
-            node.answer_latest()
-            node._on_control_tick()
+    spin_answering(executor, poller, node.answer_latest, node._on_control_tick, rclpy.ok, REALTIME_SERVICE_PERIOD)
 
 
 def main(argv: list[str] | None = None) -> int:
     node, code = create_node("controller", ControllerNode, argv, lambda: f"{__doc__}\n{describe_parameters()}")
     if node is None:
         return code
-    from car_common.ros.fast_wait import SubscriptionPoller
-
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     poller = SubscriptionPoller(node, [node.odom_sub, node.js_sub], executor)
     freeze_heap()
     try:
         if node.mode == LOCKSTEP:
-            while rclpy.ok():
-                poller.poll(0.05)
+            spin_lockstep(executor, poller, rclpy.ok)
         else:
             run_realtime(node, executor, poller)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
@@ -850,6 +838,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"controller: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
     finally:
+        poller.close()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

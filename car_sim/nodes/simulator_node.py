@@ -52,28 +52,22 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from nav_msgs.msg import Odometry
 
-from car_common.ros.fast_wait import SubscriptionPoller
-from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
+from car_common.contract import CLOCK, CMD_VEL, DIAGNOSTICS, DRIVE_CMD, INITIAL_POSE, JOINT_STATES, ODOM
+from car_common.frames import quaternion_to_yaw
 from car_sim.models import MODELS
 from car_common.ros.startup import create_node, freeze_heap
 from car_common.bounds import pose_problem
 from car_common.ros.params import (Param, bound_params, bounds_from, declare, finite_list, non_negative, one_of, positive,
                                  refuse_read_only)
 from car_common.ros.qos import STREAM_QOS
-from car_common.ros.messages import (NON_FINITE, REAR_WHEEL, STEERING, ns_to_time, parse_drive_fields,
-                                  time_to_ns)
-from car_common.ros.state_wire import ClockEncoder, JointStateEncoder, OdomEncoder, decode_joint_state
-from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore, TickClock, TickStats, WakeMargin
+from car_common.ros.codecs import WorldWire, ns_to_time, time_to_ns
+from car_common.ros.loops import SubscriptionPoller, spin_for, spin_lockstep
+from car_sim.nodes.realtime import RealtimeTicks, run_realtime
+from car_sim.stepper import LOCKSTEP, MODES, REALTIME, SimulatorCore
 from car_common.types import DriveCommand
 from car_sim.vehicle import ActuatorOptions, steering_for_yaw_rate, NoiseOptions, Vehicle, VehicleConfig, REALISTIC_ACTUATORS, REALISTIC_NOISE, initial_state_problem
 
 INF = math.inf
-#: Realtime: timers and services (the executor) are served this often, in the slack between ticks (wall s)...
-SERVICE_PERIOD = 0.02
-#: ...and at the latest this long after they were due, even when no tick leaves them room (wall s).
-SERVICE_MAX_DELAY = 0.5
-#: Realtime: at most one overrun warning per this many wall seconds (all are counted).
-OVERRUN_LOG_PERIOD = 1.0
 
 
 def _limit(x) -> bool:
@@ -169,34 +163,27 @@ class SimulatorNode(Node):
                                   int(round(self.p["control_period"] * 1e9)), self.p["mode"],
                                   int(round(self.p["cmd_timeout"] * 1e9)), self.bounds)
         self.end_ns = int(round(self.p["duration"] * 1e9))
-        self.wheel_rate_per_speed = 1.0 / config.wheel_radius
         self.finished = False
 
         reliable = STREAM_QOS
-        self.odom_pub = self.create_publisher(Odometry, "odom", reliable)
-        self.joint_pub = self.create_publisher(JointState, "joint_states", reliable)
-        self.clock_pub = self.create_publisher(Clock, "/clock", reliable)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        # Raw: the hot path reads the fields straight from the CDR (car_common.ros.state_wire).
-        self.drive_sub = self.create_subscription(JointState, "drive_cmd", self.on_drive_cmd, reliable, raw=True)
-        self.cmd_vel_sub = self.create_subscription(TwistStamped, "cmd_vel", self.on_cmd_vel, 10)
-        self.initial_pose_sub = self.create_subscription(PoseWithCovarianceStamped, "initialpose",
+        self.odom_pub = self.create_publisher(Odometry, ODOM, reliable)
+        self.joint_pub = self.create_publisher(JointState, JOINT_STATES, reliable)
+        self.clock_pub = self.create_publisher(Clock, CLOCK, reliable)
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        # Raw: the hot path reads the fields straight from the CDR (car_common.ros.codecs).
+        self.drive_sub = self.create_subscription(JointState, DRIVE_CMD, self.on_drive_cmd, reliable, raw=True)
+        self.cmd_vel_sub = self.create_subscription(TwistStamped, CMD_VEL, self.on_cmd_vel, 10)
+        self.initial_pose_sub = self.create_subscription(PoseWithCovarianceStamped, INITIAL_POSE,
                                                          self.on_initial_pose, 10)
         self.create_timer(1.0, self.publish_diagnostics)
 
         self._last_publish_wall = 0.0
         self._first_publish_wall: float | None = None
         # Serialized-message templates refilled every step (no Python message objects).
-        self._odom_wire = OdomEncoder(self.p["odom_frame"], self.p["base_frame"])
-        self._joints_wire = JointStateEncoder([STEERING, REAR_WHEEL], 2, 2)
-        self._clock_wire = ClockEncoder()
-        self._started = False
-        self.tick_period = self.core.period / self.p["real_time_factor"]  # wall s per step (realtime)
-        # Realtime: deadlines and overruns, tick statistics in bounded memory, CPU use.
-        self.tick_clock = TickClock(self.tick_period, 0.0)
-        self.tick_stats = TickStats(self.tick_period)
-        self._loop_start: tuple[float, float] | None = None   # (wall s, process CPU s) at t=0
-        self._last_overrun_log = -math.inf
+        self.wire = WorldWire(self.p["odom_frame"], self.p["base_frame"], 1.0 / config.wheel_radius)
+        self.started = False
+        # Realtime: one step per core.period / real_time_factor wall s.
+        self.ticks = RealtimeTicks(self.core.period / self.p["real_time_factor"], self.get_logger())
         if self.p["mode"] == LOCKSTEP:
             self.create_timer(self.p["republish_period"], self.on_republish)
         self.get_logger().info(
@@ -206,16 +193,15 @@ class SimulatorNode(Node):
     # -- publishing ----------------------------------------------------------------------------
     def publish_state(self) -> None:
         """odom, joint_states, then /clock for the current instant, serialized straight into
-        templates (car_common.ros.state_wire): the same messages as car_common.ros.messages builds."""
+        templates (car_common.ros.codecs.WorldWire): the same messages as ``make_odom`` builds."""
         t = self.core.time_ns
         m = self.core.measure()
-        _, _, qz, qw = yaw_to_quaternion(m.theta)
-        self.odom_pub.publish(self._odom_wire.encode(t, m.x, m.y, qz, qw, m.drive_velocity, m.yaw_rate))
-        self.joint_pub.publish(self._joints_wire.encode(
-            t, (m.phi, m.rear_wheel_angle), (m.steering_rate, m.drive_velocity * self.wheel_rate_per_speed)))
+        wire = self.wire
+        self.odom_pub.publish(wire.encode_odom(t, m))
+        self.joint_pub.publish(wire.encode_joint_states(t, m))
         # /clock last: the controller answers from odom and joint_states, so publishing the
         # clock overlaps with its work instead of delaying it.
-        self.clock_pub.publish(self._clock_wire.encode(t))
+        self.clock_pub.publish(wire.encode_clock(t))
         self._last_publish_wall = time.monotonic()
         if self._first_publish_wall is None:
             self._first_publish_wall = self._last_publish_wall
@@ -228,9 +214,10 @@ class SimulatorNode(Node):
             "finished" if self.finished else "running")
         values = {"mode": c.mode, "sim_time": f"{c.time_ns * 1e-9:.9f}", "steps": str(c.steps),
                   "accepted_commands": str(c.accepted), "dropped_commands": str(sum(c.dropped.values())),
-                  "watchdog_trips": str(c.watchdog.trips), "realtime_overruns": str(self.overruns),
+                  "watchdog_trips": str(c.watchdog.trips), "realtime_overruns": str(self.ticks.clock.overruns),
                   "last_drop": c.last_drop}
-        values.update(self._realtime_values())
+        if c.mode == REALTIME:
+            values.update(self.ticks.values(c.command_time_ns))
         values.update({f"dropped_{k}": str(v) for k, v in sorted(c.dropped.items())})
         values.update({f"guard_{k}": str(v) for k, v in sorted(c.vehicle.guards.items())})
         if c.vehicle.guards:
@@ -244,21 +231,21 @@ class SimulatorNode(Node):
     def on_republish(self) -> None:
         if self.finished:
             return
-        if not self._started:
-            if not self._subscribers_ready():
+        if not self.started:
+            if not self.subscribers_ready():
                 return
-            self._started = True
+            self.started = True
             self.publish_state()
             return
         if self.core.awaiting_command and time.monotonic() - self._last_publish_wall >= self.p["republish_period"]:
             self.publish_state()
 
-    def _subscribers_ready(self) -> bool:
+    def subscribers_ready(self) -> bool:
         n = self.p["wait_for_subscribers"]
         if n == 0:
             return True
         state_ok = all(pub.get_subscription_count() >= n for pub in (self.odom_pub, self.joint_pub, self.clock_pub))
-        cmd_ok = self.drive_sub.get_publisher_count() >= 1 and self.count_subscribers("drive_cmd") >= n
+        cmd_ok = self.drive_sub.get_publisher_count() >= 1 and self.count_subscribers(DRIVE_CMD) >= n
         return state_ok and cmd_ok
 
     def _after_command(self) -> None:
@@ -268,77 +255,30 @@ class SimulatorNode(Node):
         self.core.advance()
         self.publish_state()
 
-    # -- realtime -------------------------------------------------------------------------------
-    @property
-    def overruns(self) -> int:
-        """Realtime ticks that came more than one period late."""
-        return self.tick_clock.overruns
-
-    def _realtime_values(self) -> dict[str, str]:
-        if self.core.mode != REALTIME:
-            return {}
-        c = self.core
-        last = "" if c.command_time_ns is None else f"{c.command_time_ns * 1e-9:.9f}"
-        return {"realtime_skipped_ticks": str(self.tick_clock.skipped_ticks),
-                "realtime_max_late_ms": f"{self.tick_clock.max_late_s * 1e3:.3f}",
-                "last_command_sim_time": last}
-
+    # -- realtime (car_sim.nodes.realtime) ----------------------------------------------------------
     def start_realtime(self, now_s: float) -> None:
         """Publish the state at t=0 and schedule the first step one tick period later."""
-        self._started = True
-        self.tick_clock = TickClock(self.tick_period, now_s + self.tick_period)
-        self._loop_start = (now_s, time.process_time())
+        self.started = True
+        self.ticks.start(now_s)
         self.publish_state()
 
     def on_realtime_tick(self, now_s: float) -> None:
         """The due tick: step one period with the latest command (taken before this call)."""
         if self.finished:
             return
-        late = self.tick_clock.ticked(now_s)
-        self.tick_stats.add(now_s)
-        if late > self.tick_period:
-            self._report_overrun(now_s, late)
-        if self.end_ns and self.core.time_ns >= self.end_ns:
-            self.finish()
-            return
-        self.core.advance()
-        self.publish_state()
-
-    def _report_overrun(self, now_s: float, late_s: float) -> None:
-        if now_s - self._last_overrun_log < OVERRUN_LOG_PERIOD:
-            return
-        self._last_overrun_log = now_s
-        self.get_logger().warning(
-            f"realtime overrun: a tick came {late_s * 1e3:.1f} ms late at t={self.core.time_ns * 1e-9:.3f} s; "
-            f"missed ticks are skipped, not caught up ({self.tick_clock.overruns} overruns, "
-            f"{self.tick_clock.skipped_ticks} ticks skipped so far)")
-
-    def realtime_summary(self) -> str:
-        """Rate, period jitter, overruns and CPU of the realtime loop so far (one line)."""
-        st, clock = self.tick_stats, self.tick_clock
-        cpu = ""
-        if self._loop_start is not None:
-            wall = time.monotonic() - self._loop_start[0]
-            used = time.process_time() - self._loop_start[1]
-            cpu = f", CPU {100 * used / wall:.1f} % of one core ({used:.2f} s in {wall:.2f} s)" if wall > 0 else ""
-        return (f"realtime: {st.count} ticks, rate {st.rate_hz():.3f} Hz, period jitter p99 "
-                f"{st.quantile_s(0.99) * 1e3:.3f} ms, max {st.max_error_s * 1e3:.3f} ms, overruns {clock.overruns} "
-                f"({clock.skipped_ticks} ticks skipped){cpu} (statistics after the first second)")
+        self.ticks.tick(now_s, self.core.time_ns * 1e-9)
+        self._after_command()
 
     # -- inputs ---------------------------------------------------------------------------------
     def on_drive_cmd(self, data: bytes) -> None:
-        fields = decode_joint_state(data)
-        if fields is None:
-            self.core.drop("malformed")
-            return
-        command, reason = parse_drive_fields(fields.name, fields.velocity, fields.position)
+        command, stamp_ns, reason = self.wire.decode_drive_cmd(data)
         if command is None:
-            self.core.drop("non_finite" if reason == NON_FINITE else "malformed")
+            self.core.drop(reason)
             return
-        self._submit(command, fields.stamp_ns)
+        self._submit(command, stamp_ns)
 
     def _submit(self, command: DriveCommand, stamp_ns: int) -> None:
-        if self.finished or not self._started:
+        if self.finished or not self.started:
             self.core.drop("not_running")
             return
         accepted = self.core.submit(command, stamp_ns)
@@ -385,76 +325,8 @@ class SimulatorNode(Node):
                                f"in {wall:.3f} s wall ({rate:.1f} steps/s)")
         # Realtime statistics over the steady state: the first second (DDS matching, first
         # deliveries to new readers) is left out, and said so.
-        if self.core.mode == REALTIME and self.tick_stats.count > 2:
-            self.get_logger().info(self.realtime_summary())
-
-
-def run_realtime(node: SimulatorNode, executor, inputs: SubscriptionPoller) -> None:
-    """The realtime loop: one step per tick period of wall time, at every period and rate.
-
-    Before each step every command already queued (drive_cmd, cmd_vel, initialpose) is taken, so
-    a tick uses all that arrived before it. Between ticks the loop blocks on those inputs (a
-    wait set, handling each as it comes) until a margin before the deadline and spins on the
-    clock only for that margin: the measured 90th percentile of how late a wait wakes
-    (:class:`car_sim.stepper.WakeMargin`; ~0.1-0.3 ms here with Fast DDS). Timers and services (the executor) run every
-    ``SERVICE_PERIOD`` where the slack before the next tick holds their measured cost, and at
-    the latest ``SERVICE_MAX_DELAY`` after they were due. A tick period shorter than a step
-    takes is an overrun every tick: the loop then steps as fast as it can, still taking inputs
-    before each step.
-    """
-    while not node._started:  # wait_for_subscribers, as in lockstep (0: start at once)
-        if node._subscribers_ready():
-            node.start_realtime(time.monotonic())
-            break
-        executor.spin_once(timeout_sec=0.05)
-    if node.p["wait_for_subscribers"] > 0:
-        _wait_for_first_command(node, inputs)
-    clock = node.tick_clock
-    margin = WakeMargin()
-    service_due = time.monotonic()
-    service_cost = 0.0  # an upper estimate of one executor pass, s
-    while node.context.ok() and not node.finished:
-        now = time.monotonic()
-        remaining = clock.remaining(now)
-        if now >= service_due and (remaining > service_cost + margin.value_s
-                                   or now >= service_due + SERVICE_MAX_DELAY):
-            executor.spin_once(timeout_sec=0)
-            cost = time.monotonic() - now
-            service_cost = max(cost, 0.95 * service_cost + 0.05 * cost)
-            service_due = now + SERVICE_PERIOD
-        elif remaining <= 0:
-            inputs.take_pending()
-            node.on_realtime_tick(now)
-        elif remaining > margin.value_s:
-            timeout = min(remaining - margin.value_s, 0.1)
-            if inputs.poll(timeout, service=False) == 0:  # timed out: learn how late it woke
-                margin.observe(time.monotonic() - now - timeout)
-        # else: spin on the clock for the margin (a blocking wait would wake too late)
-
-
-def _wait_for_first_command(node: SimulatorNode, inputs: SubscriptionPoller, timeout_s: float = 10.0) -> None:
-    """Realtime with ``wait_for_subscribers``: the clock starts once a command has answered the
-    state at t=0 (re-published every ``republish_period``), so the first step uses it: the first
-    deliveries between new DDS endpoints can take tens of ms, which would otherwise start the
-    car late. After ``timeout_s`` of wall time the clock starts anyway (the watchdog holds the car)."""
-    start = last_publish = time.monotonic()
-    while node.context.ok() and node.core.accepted == 0:
-        inputs.poll(0.01)
-        now = time.monotonic()
-        if now - start >= timeout_s:
-            node.get_logger().warning(f"realtime: no command within {timeout_s:.0f} s; starting the clock anyway")
-            break
-        if now - last_publish >= node.p["republish_period"]:
-            node.publish_state()
-            last_publish = now
-    node.tick_clock.next_s = time.monotonic()  # the first step now, with the command for t=0
-
-
-def _linger(node: SimulatorNode, executor, seconds: float = 0.5) -> None:
-    """After the last state: give reliable subscribers (the recorder) a moment to take it."""
-    end = time.monotonic() + seconds
-    while node.context.ok() and time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)
+        if self.core.mode == REALTIME and self.ticks.stats.count > 2:
+            self.get_logger().info(self.ticks.summary())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -463,20 +335,23 @@ def main(argv: list[str] | None = None) -> int:
         return code
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
+    poller: SubscriptionPoller | None = None
+
+    def running() -> bool:
+        return node.context.ok() and not node.finished
+
     freeze_heap()
     try:
         if node.core.mode == REALTIME:
-            subs = [node.drive_sub, node.cmd_vel_sub, node.initial_pose_sub]
-            run_realtime(node, executor, SubscriptionPoller(node, subs, executor))
+            poller = SubscriptionPoller(node, [node.drive_sub, node.cmd_vel_sub, node.initial_pose_sub], executor)
+            run_realtime(node, executor, poller)
         else:
+            # the hot path: wait for the drive_cmd answering the state (after the start)
             poller = SubscriptionPoller(node, [node.drive_sub], executor)
-            while node.context.ok() and not node.finished:
-                if node._started:
-                    poller.poll(0.05)  # the hot path: wait for the drive_cmd answering the state
-                else:
-                    executor.spin_once(timeout_sec=0.1)
+            spin_lockstep(executor, poller, running, lambda: node.started)
         if node.finished:
-            _linger(node, executor)
+            # after the last state: give reliable subscribers (the recorder) a moment to take it
+            spin_for(executor, node.context.ok, 0.5)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         _stopped(node)
     except Exception as exc:  # noqa: BLE001 - never die silently
@@ -486,6 +361,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"simulator: error: {exc}", file=sys.stderr)
         return 1
     finally:
+        if poller is not None:
+            poller.close()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
@@ -493,7 +370,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _stopped(node: SimulatorNode) -> None:
     """Stopped by a signal: say where, with the realtime statistics so far."""
-    summary = f"; {node.realtime_summary()}" if node.core.mode == REALTIME and node._started else ""
+    summary = f"; {node.ticks.summary()}" if node.core.mode == REALTIME and node.started else ""
     print(f"simulator: stopped at t={node.core.time_ns * 1e-9:.6f} s after {node.core.steps} steps{summary}",
           file=sys.stderr)
 
