@@ -17,6 +17,7 @@ executor do the waiting instead (same callbacks, slower). Ctrl-C wakes a blocked
 """
 from __future__ import annotations
 
+import inspect
 import time
 from typing import Callable, Protocol, Sequence
 
@@ -38,9 +39,19 @@ class _ExecutorTakes:
             sub.callback = self._counting(sub.callback)
 
     def _counting(self, callback: Callable) -> Callable:
-        def counted(*args) -> None:
+        """``callback`` counting its calls, of the same arity (rclpy tells a callback that takes
+        the message info by its signature)."""
+        try:
+            inspect.signature(callback).bind(object())
+        except TypeError:
+            def counted_with_info(msg, info) -> None:
+                self.handled += 1
+                callback(msg, info)
+            return counted_with_info
+
+        def counted(msg) -> None:
             self.handled += 1
-            callback(*args)
+            callback(msg)
         return counted
 
     def wait_and_take(self, timeout_sec: float) -> int:
@@ -72,6 +83,7 @@ class SubscriptionPoller:
         if problem:
             node.get_logger().warning(f"{problem}: waiting through the executor instead (slower)")
             self._takes = _ExecutorTakes(executor, self.subscriptions)
+            self.poll = self._poll_through_executor  # the executor serves everything as it waits
         else:
             self._takes = SubscriptionWaitSet(node.context, self.subscriptions)
 
@@ -91,6 +103,9 @@ class SubscriptionPoller:
             if now - self._last_service >= self.service_period:
                 self._last_service = now
                 self.executor.spin_once(timeout_sec=0)
+        return self._takes.wait_and_take(timeout_sec)
+
+    def _poll_through_executor(self, timeout_sec: float, service: bool = True) -> int:
         return self._takes.wait_and_take(timeout_sec)
 
     def take_pending(self) -> int:
