@@ -68,3 +68,36 @@ def test_ctrl_c_wakes_a_wait_that_has_no_timeout(ros_env):
     assert out.returncode == 0, out.stderr
     # 0 messages, ended by the signal, and the Python handler ran too (rclpy chains to it)
     assert out.stdout.split() == ["woke", "0", "True", "True"], out.stdout + out.stderr
+
+
+def test_the_other_private_accessors_on_a_live_node(ros_domain_id):
+    """take_raw, clock_subscription and parameter_overrides read what rclpy keeps privately."""
+    import time
+
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    context = rclpy.Context()
+    rclpy.init(context=context, args=["x", "--ros-args", "-p", "use_sim_time:=true", "-p", "undeclared:=3"])
+    try:
+        node = rclpy.create_node("private_accessors", context=context)
+        assert rclpy_private.parameter_overrides(node)["undeclared"].value == 3
+        assert rclpy_private.clock_subscription(node) is not None  # use_sim_time: the /clock subscription
+        node.set_parameters([Parameter("use_sim_time", value=False)])
+        assert rclpy_private.clock_subscription(node) is None
+        qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+        sub = node.create_subscription(String, "private_take", lambda data: None, qos, raw=True)
+        pub = node.create_publisher(String, "private_take", qos)
+        pub.publish(String(data="hello"))
+        deadline, taken = time.monotonic() + 10, None
+        while taken is None and time.monotonic() < deadline:
+            taken = rclpy_private.take_raw(sub, String)
+            time.sleep(0.01)
+        from rclpy.serialization import deserialize_message
+        assert taken is not None and deserialize_message(taken[0], String).data == "hello"
+        assert rclpy_private.take_raw(sub, String) is None
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

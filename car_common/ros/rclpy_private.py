@@ -127,3 +127,9 @@ def clock_subscription(node) -> object | None:
     """The subscription through which the node's clock follows ``/clock`` (``use_sim_time``), or None."""
     return getattr(getattr(node, "_time_source", None), "_clock_sub", None)
 
+
+
+def parameter_overrides(node) -> dict:
+    """The parameters given on the command line or in a params file (``-p``, ``--params-file``),
+    by name, including those not declared (rclpy has no public accessor)."""
+    return dict(getattr(node, "_parameter_overrides", {}))
