@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from car_common.ros.messages import time_to_ns
+from car_common.ros.codecs import time_to_ns
 from car_control.nodes import reference_wire as wire
 from car_control.nodes import trajectory_wire as tw
 from car_control.reference import spec as ref_spec

@@ -17,7 +17,7 @@ import numpy as np
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_common.contract import BASE_FRAME
-from car_common.ros.messages import time_to_ns
+from car_common.ros.codecs import time_to_ns
 
 #: The one joint of a reference trajectory: the car's base (the rear-axle midpoint).
 BASE_JOINT = BASE_FRAME
