@@ -4,35 +4,15 @@ A thin ROS shell: it decodes ``odom`` and ``joint_states``, pairs them by header
 integer nanoseconds, :mod:`car_control.state_pairing`), hands states and references to a
 :class:`car_control.command_policy.CommandPolicy` (the answering rules around the strategy's
 :meth:`car_control.strategies.base.Strategy.safe_command`) and publishes the command it returns on
-``drive_cmd``: ``(v1, v2)`` stamped like the state (the message of
-:func:`car_common.ros.messages.make_drive_cmd`, serialized by :mod:`car_common.ros.state_wire`); the
+``drive_cmd``: ``(v1, v2)`` stamped like the state (:class:`car_common.ros.codecs.ControlWire`
+reads the states and writes the command straight as CDR); the
 law is evaluated at ``t = stamp_ns * 1e-9`` s (absolute sim time), exactly as the headless runner does.
 
-Parameters (``--ros-args -p name:=value`` or ``--params-file config/strategies/<name>.yaml``):
-
-=====================  ======================  ==================================================
-name                   default                 meaning / valid range
-=====================  ======================  ==================================================
-strategy               approximate_linearization  one of the registered strategies
-                                               (``car_control.strategies.strategy_names()``)
-``<strategy>.<gain>``  the chapter's values    every gain of EVERY registered strategy, from its
-                                               ``Gains`` dataclass (description and range in the
-                                               parameter descriptor), e.g.
-                                               ``approximate_linearization.lambda1``
-wheelbase              1.0                     m, > 0
-mode                   lockstep                lockstep | realtime (start-up only)
-control_period         0.001                   s, in [1e-5, 1]: realtime command timer (start-up only)
-reference_timeout      1.0                     s, > 0: see "references" below
-state_timeout          0.5                     s, > 0: realtime only, a state older than this
-                                               (node clock) is stale
-max_speed              50.0                    m/s, in (0, 1e3]: input guard, |v1| of a command
-max_steering_rate      100.0                   rad/s, in (0, 1e4]: input guard, |v2| of a command
-max_steering_angle     1.57                    rad, in (0, pi/2): input guard, |phi| of a state
-workspace              1000.0                  m, in (0, 1e7]: input guard, |x|, |y| of a state,
-                                               a reference point or an initialpose
-                                               (the four bounds: start-up only, see "Guards")
-use_sim_time           (rclpy)                 true in simulation
-=====================  ======================  ==================================================
+Parameters (``--ros-args -p name:=value`` or ``--params-file config/strategies/<name>.yaml``): the
+list with defaults and valid ranges is printed by ``controller --help`` (generated from the
+declarations in :mod:`car_control.nodes.controller_params`): ``strategy``, every
+``<strategy>.<gain>`` of every registered strategy, ``wheelbase``, ``mode``, ``control_period``,
+``reference_timeout``, ``state_timeout`` and the input guard's four bounds (:mod:`car_common.bounds`).
 
 Run-time changes: setting ``strategy``, ``wheelbase`` or a gain of the active strategy builds a
 NEW strategy from a clean state (``reset``), logs the switch and reports it on ``/diagnostics``
@@ -51,7 +31,7 @@ planner's description of its trajectory, from which the controller builds the sa
 ``CurveTrajectory`` the headless runner samples (O(1), bounded memory); it replaces a trajectory
 received before, and the planner's head of the table on ``reference_trajectory`` is then ignored.
 A trajectory from another publisher (no spec, or not the head of the spec in use) is interpolated
-as received. Publishes ``drive_cmd`` (reliable, depth 100) and
+as received. Publishes ``drive_cmd`` (reliable, depth 5000: ``STREAM_QOS``) and
 ``/diagnostics`` (status ``controller``, 2 Hz wall time and at every switch).
 
 Answering: :class:`car_control.command_policy.CommandPolicy`, the rules the headless runner uses
@@ -68,19 +48,19 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-import time
 from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
-from nav_msgs.msg import Odometry, Path
+from geometry_msgs.msg import PoseWithCovarianceStamped
+from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from car_common.bounds import WORKSPACE_BOUND, bounds_from, reference_points_problem
+from car_common.contract import DIAGNOSTICS, DRIVE_CMD, INITIAL_POSE, JOINT_STATES, ODOM
 from car_common.contract import REFERENCE_SPEC as SPEC_TOPIC
 from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.startup import create_node, freeze_heap
@@ -88,16 +68,14 @@ from car_control.command_policy import Command, CommandPolicy
 from car_control.nodes.controller_diagnostics import controller_diagnostics
 from car_control.nodes.controller_params import (LOCKSTEP, REBUILDING, change_summary, controller_specs,
                                                  describe_parameters, discover_strategies, gain_owners, make_strategy)
-from car_control.nodes.reference_wire import REFERENCE_WIRE, msg_to_goal, msg_to_path, msg_to_trajectory
+from car_control.nodes.reference_wire import REFERENCE_WIRE
 from car_control.reference.kinds import REFERENCE_KINDS, ReferenceKind
 from car_control.reference.spec import is_head_of, spec_to_trajectory
 from car_control.state_pairing import StatePairing
 from car_control.strategies.base import Strategy
 from car_common.ros.qos import LATCHED, STATE_QOS, STREAM_QOS
 from car_common.ros.loops import SubscriptionPoller, spin_answering, spin_lockstep
-from car_common.ros.codecs import (DRIVE, STEERING, JointStateEncoder, JointStateFields, OdomPose, decode_joint_state,
-                                  decode_odom, state_from_fields)
-from car_common.types import State
+from car_common.ros.codecs import ControlWire, JointStateFields, OdomPose
 
 PAIR_BUFFER = 16            # unmatched odom / joint_states kept, per topic
 REALTIME_PAIR_BUFFER = 100  # realtime: a whole queue (STATE_QOS depth), so a backlog drained one topic
@@ -115,47 +93,44 @@ class ControllerNode(Node):
         self.available, self.unavailable = discover_strategies()
         specs = controller_specs(self.available, self.unavailable)
         self.gain_owner = gain_owners(specs)   # "<strategy>.<gain>" -> strategy
-        self.values = declare(self, specs)     # ValueError (refused at start-up) names the parameter
-        self.bounds = bounds_from(self.values)
-        self.mode = self.values["mode"]
-        self.strategy = make_strategy(self.values)
-        self.kind = ReferenceKind(self.strategy.reference_kind)
+        self._values = declare(self, specs)    # ValueError (refused at start-up) names the parameter
+        self.bounds = bounds_from(self._values)
+        self.mode = self._values["mode"]
+        self.wire = ControlWire()
 
         # The answering rules (pure, shared with the headless runner) and the pairing of the halves.
-        self.policy = CommandPolicy(self.strategy, self.bounds, self.values["reference_timeout"],
-                                    self.values["state_timeout"], lockstep=self.mode == LOCKSTEP,
-                                    decode=state_of_pair, log=self._log)
+        self.policy = CommandPolicy(make_strategy(self._values), self.bounds, self._values["reference_timeout"],
+                                    self._values["state_timeout"], lockstep=self.mode == LOCKSTEP,
+                                    decode=lambda pair: self.wire.state(*pair), log=self._log)
         self.counts = self.policy.counts   # states, commands, resent, strategy_calls, switches, ...
         self.pairing: StatePairing[OdomPose, JointStateFields] = StatePairing(
             PAIR_BUFFER if self.mode == LOCKSTEP else REALTIME_PAIR_BUFFER, self.policy.dropped)
-        self._cmd_wire = JointStateEncoder([DRIVE, STEERING], 0, 2)
         self._sent: Command | None = None   # the command last serialized, and its drive_cmd bytes
         self._sent_wire = b""
         self.last_switch = f"started with {self.strategy.name}"
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
-        self.cmd_pub = self.create_publisher(JointState, "drive_cmd", STREAM_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        # Raw: the hot path reads stamp, pose and steering straight from the CDR (car_common.ros.state_wire).
-        self.odom_sub = self.create_subscription(Odometry, "odom", self._on_odom, STATE_QOS, raw=True)
-        self.js_sub = self.create_subscription(JointState, "joint_states", self._on_joint_states, STATE_QOS, raw=True)
+        self.cmd_pub = self.create_publisher(JointState, DRIVE_CMD, STREAM_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        # Raw: the hot path reads stamp, pose and steering straight from the CDR (ControlWire).
+        self.odom_sub = self.create_subscription(Odometry, ODOM, self._on_odom, STATE_QOS, raw=True)
+        self.js_sub = self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, STATE_QOS, raw=True)
         # The spec first (a planner's spec usually arrives before its head then). Then one
         # subscription per kind of the table (car_control.nodes.reference_wire); raw where the
         # decoder reads the CDR: a big trajectory is read with numpy views
         # (trajectory_wire.trajectory_arrays_from_cdr), not deserialized into Python point objects.
         self.create_subscription(String, SPEC_TOPIC, self._on_spec, LATCHED)
-        on_reference = {ReferenceKind.TRAJECTORY: self._on_trajectory, ReferenceKind.PATH: self._on_path,
-                        ReferenceKind.GOAL: self._on_goal}
         for kind, wire in REFERENCE_WIRE.items():
-            self.create_subscription(wire.message_type, wire.topic, on_reference[kind], LATCHED, raw=wire.raw)
-        self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initial_pose, 10)
+            self.create_subscription(wire.message_type, wire.topic, lambda msg, kind=kind: self._on_reference(kind, msg),
+                                     LATCHED, raw=wire.raw)
+        self.create_subscription(PoseWithCovarianceStamped, INITIAL_POSE, self._on_initial_pose, 10)
         self.parameters = ParameterUpdates(self, specs, self.values, self._check_parameters,
                                            self._apply_parameters)
         self.create_timer(DIAGNOSTICS_PERIOD, self.publish_diagnostics, clock=self._wall)
         if self.mode == LOCKSTEP:
             self.create_timer(HOUSEKEEPING_PERIOD, self._housekeeping, clock=self._wall)
         # realtime: main()'s loop (run_realtime) answers the latest state and runs _on_control_tick
-        self.get_logger().info(f"controller: strategy {self.strategy.name} ({self.kind.value} "
+        self.get_logger().info(f"controller: strategy {self.strategy.name} ({self.policy.kind.value} "
                                f"reference), mode {self.mode}, wheelbase {self.values['wheelbase']} m")
         if self.unavailable:
             self.get_logger().warning("unavailable strategies: " + "; ".join(
@@ -170,84 +145,54 @@ class ControllerNode(Node):
         return (make_strategy(values) if rebuild else None), what
 
     def _apply_parameters(self, values: dict[str, Any], changed: set[str], prepared: tuple[Any, str]) -> None:
-        """Post-set: the accepted values take effect; a new strategy replaces the old one."""
+        """Post-set: the accepted values take effect; a new strategy replaces the old one (a held
+        state is then answered by it; a re-published state already answered keeps its command)."""
         new, what = prepared
         self.values = values
         if new is not None:
             old = self.strategy.name
-            # A re-published state already answered keeps its cached command; the next new state is
-            # the new strategy's first.
-            self.strategy, self.kind = new, ReferenceKind(new.reference_kind)
-            self._missing_since = None
-            t = "" if self._latest_stamp() is None else f" at t={self._latest_stamp() * 1e-9:.6f} s"
+            latest = self.policy.latest_stamp()
+            t = "" if latest is None else f" at t={latest * 1e-9:.6f} s"
             self.last_switch = f"{old} -> {new.name}{t} (set {what})"
             self.counts["switches"] += 1
             self.get_logger().info(f"strategy switch: {self.last_switch}; gains {dataclasses.asdict(new.gains)}")
+            answer = self.policy.switch(new)
             self.publish_diagnostics()
-            held, self._held = self._held, None
-            if held is not None and held[0] != self._last_stamp:
-                self._publish(self._answer(*held, allow_hold=True))
-
-    # -- the names the parameter code above reads and writes, kept in the policy -----------------
-    # (The parameter code predates the policy. Once its switch is ``self._publish(self.policy.switch(new))``,
-    # ``kind``, ``_held``, ``_missing_since``, ``_last_stamp`` and ``_answer`` can go; ``values``
-    # stays: it carries the timeouts to the policy.)
-    policy: CommandPolicy | None = None   # built once the parameters are read (__init__)
+            self._publish(answer)
 
     @property
     def values(self) -> dict[str, Any]:
+        """The parameter values in use (the timeouts are the policy's)."""
         return self._values
 
     @values.setter
     def values(self, values: dict[str, Any]) -> None:
         self._values = values
-        if self.policy is not None:
-            self.policy.reference_timeout_s = values["reference_timeout"]
-            self.policy.state_timeout_s = values["state_timeout"]
+        self.policy.reference_timeout_s = values["reference_timeout"]
+        self.policy.state_timeout_s = values["state_timeout"]
 
     @property
     def strategy(self) -> Strategy:
-        return self._start_strategy if self.policy is None else self.policy.strategy
-
-    @strategy.setter
-    def strategy(self, strategy: Strategy) -> None:
-        if self.policy is None:
-            self._start_strategy = strategy   # the policy is built from it
-        else:
-            self.policy.strategy = strategy
-
-    @property
-    def kind(self) -> ReferenceKind:
-        return ReferenceKind(self.strategy.reference_kind) if self.policy is None else self.policy.kind
-
-    @kind.setter
-    def kind(self, kind: ReferenceKind) -> None:
-        if self.policy is not None:   # before, the policy takes it from the strategy
-            self.policy.kind = kind
-
-    _held = property(lambda self: self.policy.held, lambda self, held: setattr(self.policy, "held", held))
-    _missing_since = property(lambda self: self.policy.missing_since,
-                              lambda self, since: setattr(self.policy, "missing_since", since))
-    _last_stamp = property(lambda self: self.policy.last_stamp)
-
-    def _answer(self, stamp: int, payload: Any, allow_hold: bool) -> Command | None:
-        return self.policy.answer(stamp, payload, allow_hold)
-
-    def _latest_stamp(self) -> int | None:
-        return self.policy.latest_stamp()
+        return self.policy.strategy
 
     # -- references -----------------------------------------------------------------------------
-    def _on_trajectory(self, msg: bytes) -> None:
-        trajectory, reason = msg_to_trajectory(msg)
-        if trajectory is None:
-            return self._drop_reference(ReferenceKind.TRAJECTORY, reason)
-        if self._outside_workspace(ReferenceKind.TRAJECTORY, trajectory):
+    def _on_reference(self, kind: ReferenceKind, msg: Any) -> None:
+        """A reference of ``kind`` (decoded by the table of kinds): dropped when malformed or leaving
+        the workspace, else handed to the policy. The head of the trajectory a spec in use already
+        describes is ignored (the spec's object holds it)."""
+        wire = REFERENCE_WIRE[kind]
+        reference, reason = wire.decode(msg)
+        if reference is None:
+            return self._drop_reference(kind, reason)
+        if self._outside_workspace(kind, reference):
             return
-        if is_head_of(trajectory, self.policy.references[ReferenceKind.TRAJECTORY]):
-            # The head the planner sent beside the spec in use: the spec's object already holds it.
-            self.counts["received_trajectory_head"] += 1
-            return
-        self._set_trajectory(trajectory, f"{len(trajectory)} samples")
+        if kind is ReferenceKind.TRAJECTORY:
+            if is_head_of(reference, self.policy.references[kind]):
+                self.counts["received_trajectory_head"] += 1
+                return
+            return self._set_trajectory(reference, f"{len(reference)} samples")
+        sizes = wire.counts(reference, msg)
+        self._set_reference(kind, reference, ", ".join(f"{v} {k}" for k, v in sizes.items()) or str(reference))
 
     def _on_spec(self, msg: String) -> None:
         """A planner's ``reference_spec``: build the lazy trajectory it describes (O(1)), the
@@ -260,7 +205,7 @@ class ControllerNode(Node):
         if self._outside_workspace(ReferenceKind.TRAJECTORY, trajectory):
             return
         # Evaluate the chunk the next state needs now, not on the state's hot path.
-        latest = self._latest_stamp()
+        latest = self.policy.latest_stamp()
         try:
             trajectory.sample(trajectory.start_time if latest is None else latest * 1e-9)
         except Exception as exc:  # noqa: BLE001 - a bad spec must not kill the node
@@ -275,22 +220,6 @@ class ControllerNode(Node):
         # follow; until it does, a state is held as for a missing reference (CommandPolicy).
         spec_expected = getattr(trajectory, "spec", None) is None and self.count_publishers(SPEC_TOPIC) > 0
         self._set_reference(ReferenceKind.TRAJECTORY, trajectory, summary, spec_expected)
-
-    def _on_path(self, msg: Path) -> None:
-        path, reason = msg_to_path(msg)
-        if path is None:
-            return self._drop_reference(ReferenceKind.PATH, reason)
-        if self._outside_workspace(ReferenceKind.PATH, path):
-            return
-        self._set_reference(ReferenceKind.PATH, path, f"{len(msg.poses)} points")
-
-    def _on_goal(self, msg: PoseStamped) -> None:
-        goal, reason = msg_to_goal(msg)
-        if goal is None:
-            return self._drop_reference(ReferenceKind.GOAL, reason)
-        if self._outside_workspace(ReferenceKind.GOAL, goal):
-            return
-        self._set_reference(ReferenceKind.GOAL, goal, f"({goal.x:g}, {goal.y:g}, {goal.theta:g})")
 
     def _outside_workspace(self, kind: ReferenceKind, reference: Any) -> bool:
         """Drop (count as ``dropped_<kind>_workspace_bound``) a reference leaving the workspace."""
@@ -319,14 +248,14 @@ class ControllerNode(Node):
 
     # -- states: decode, pair, policy, encode, publish ----------------------------------------------
     def _on_odom(self, data: bytes) -> None:
-        msg = decode_odom(data)
+        msg = self.wire.decode_odom(data)
         if msg is None:
             self.policy.drop("malformed_odom", "odom: not a CDR nav_msgs/Odometry")
             return
         self._on_pair(msg.stamp_ns, self.pairing.add_odom(msg.stamp_ns, msg))
 
     def _on_joint_states(self, data: bytes) -> None:
-        msg = decode_joint_state(data)
+        msg = self.wire.decode_joint_states(data)
         if msg is None:
             self.policy.drop("malformed_joint_states", "joint_states: not a CDR sensor_msgs/JointState")
             return
@@ -350,7 +279,7 @@ class ControllerNode(Node):
         if cmd is None:
             return
         if cmd is not self._sent:
-            self._sent_wire = self._cmd_wire.encode(cmd.stamp_ns, (), (cmd.drive_velocity, cmd.steering_rate))
+            self._sent_wire = self.wire.encode_command(cmd.stamp_ns, cmd.drive_velocity, cmd.steering_rate)
             self._sent = cmd
         self.cmd_pub.publish(self._sent_wire)
 
@@ -375,16 +304,10 @@ class ControllerNode(Node):
 
     def publish_diagnostics(self) -> None:
         try:
-            self.diag_pub.publish(controller_diagnostics(self.policy, REFERENCE_TOPICS[self.kind], self.mode,
+            self.diag_pub.publish(controller_diagnostics(self.policy, REFERENCE_TOPICS[self.policy.kind], self.mode,
                                                          self.last_switch, self.unavailable))
         except Exception as exc:  # noqa: BLE001
             self.policy.last_error = f"diagnostics: {type(exc).__name__}: {exc}"
-
-
-def state_of_pair(pair: tuple[OdomPose, JointStateFields]) -> tuple[State | None, str]:
-    """The measured state ``(x, y, theta, phi)`` of a paired odom/joint_states (the policy's decode)."""
-    odom, js = pair
-    return state_from_fields(odom.x, odom.y, odom.qx, odom.qy, odom.qz, odom.qw, js.name, js.position)
 
 
 def run_realtime(node: ControllerNode, executor, poller: SubscriptionPoller) -> None:
