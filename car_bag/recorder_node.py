@@ -34,6 +34,7 @@ from car_bag.writer import COMPRESSIONS, BagWriter, compression_type
 from car_common.ros.startup import create_node
 from car_common.parameters import STR_LIST, Spec, help_lines
 from car_common.ros.params import ParameterUpdates, declare
+from car_common.ros.rclpy_private import parameter_overrides, take_raw
 
 #: at most this many further messages are taken from a subscription in one callback
 DRAIN_LIMIT = 500
@@ -147,7 +148,7 @@ class RecorderNode(Node):
         """The resolved names of the ``topics`` parameter; ValueError for an explicitly empty list
         or a name that is not a valid topic name."""
         if topics is None:
-            if "topics" in getattr(self, "_parameter_overrides", {}):  # -p topics:=[]
+            if "topics" in parameter_overrides(self):  # -p topics:=[]
                 raise ValueError("parameter 'topics' must be a non-empty list of topic names, got []; "
                                  "leave it unset to record every topic")
             return []
@@ -196,10 +197,8 @@ class RecorderNode(Node):
                   info.get("publication_sequence_number") or 0)
             # Drain what else is queued on this subscription now: one executor wake-up per
             # burst instead of per message (the executor's wait-set round trip dominates).
-            handle = holder[0].handle
             for _ in range(DRAIN_LIMIT):
-                with handle:
-                    taken = handle.take_message(msg_class, True)
+                taken = take_raw(holder[0], msg_class)
                 if taken is None:
                     break
                 data, info = taken

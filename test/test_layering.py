@@ -109,3 +109,28 @@ def test_layers_import_only_what_they_may(name):
 def test_pure_modules_never_reach_ros(name):
     chain = reaches_ros(name)
     assert not chain, f"pure module {name} reaches ROS: {' -> '.join(chain)}"
+
+
+#: rclpy internals (no public API); only car_common.ros.rclpy_private may touch them, behind its
+#: version check.
+PRIVATE_RCLPY = {"_callback_type", "_time_source", "_parameter_overrides", "_clock_sub", "take_message",
+                 "implementation_singleton", "rclpy_implementation"}
+
+
+def private_rclpy_uses(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(), str(path))
+    uses = []
+    for node in ast.walk(tree):
+        name = node.attr if isinstance(node, ast.Attribute) else node.value if isinstance(node, ast.Constant) else None
+        if isinstance(node, ast.ImportFrom) and node.module and "implementation_singleton" in node.module:
+            name = "implementation_singleton"
+        if name in PRIVATE_RCLPY:
+            uses.append(f"{path.relative_to(ROOT)}:{node.lineno}: {name}")
+    return uses
+
+
+def test_private_rclpy_access_lives_in_one_module():
+    assert private_rclpy_uses(MODULES["car_common.ros.rclpy_private"])  # the check sees them there
+    uses = [u for name, path in MODULES.items() if name != "car_common.ros.rclpy_private"
+            for u in private_rclpy_uses(path)]
+    assert not uses, "private rclpy access outside car_common/ros/rclpy_private.py:\n" + "\n".join(uses)
