@@ -42,8 +42,8 @@ def play(node, bag: str, rate: float = 1.0, topics: list[str] | None = None,
          start_offset: float = 0.0, clock: bool = False, loop: bool = False,
          delay: float = 0.5, should_stop=lambda: False) -> int:
     """Play ``bag`` through ``node``'s publishers; returns the number of messages published."""
-    from rosgraph_msgs.msg import Clock
     from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
 
     infos = reader.topics(bag)
     if topics is not None:  # relative names (odom) mean the bag's absolute ones (/odom)

@@ -27,14 +27,14 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from car_common.ros import loops
 from car_bag import qos as qos_yaml
 from car_bag import schemas
 from car_bag.writer import COMPRESSIONS, BagWriter, compression_type
-from car_common.ros.startup import create_node
 from car_common.parameters import STR_LIST, Spec, help_lines
+from car_common.ros import loops
 from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.rclpy_private import parameter_overrides, take_raw
+from car_common.ros.startup import create_node
 
 #: at most this many further messages are taken from a subscription in one callback
 DRAIN_LIMIT = 500

@@ -28,10 +28,8 @@ from mcap.writer import CompressionType, Writer
 
 from car_bag import metadata as md
 from car_bag import qos as qos_yaml
-from car_bag.reader import (MCAP_MAGIC, BagError, TopicInfo, add_summary_topics, mcap_files_in,
-                                mcap_problem, one_line)
+from car_bag.reader import MCAP_MAGIC, BagError, TopicInfo, add_summary_topics, mcap_files_in, mcap_problem, one_line
 from car_bag.writer import LIBRARY
-
 
 DATA_END_REASON = "end of the data section"
 

@@ -20,7 +20,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds, command_problem
-from car_common.types import DriveCommand, Measurement, STOP
+from car_common.types import STOP, DriveCommand, Measurement
 from car_sim.vehicle import Vehicle
 
 LOCKSTEP = "lockstep"

@@ -121,10 +121,8 @@ def realtime_loop(seconds: float, processes, period: float = 0.001) -> dict:
     from sensor_msgs.msg import JointState
 
     from car_common.ros.loops import SubscriptionPoller
-    from car_tools.ros_run import controller_args, planner_args
+    from car_tools.ros_run import controller_args, planner_args, simulator_args
     from car_tools.scenario import load_scenario
-
-    from car_tools.ros_run import simulator_args
 
     # The reference is long enough for the whole run: the car tracks it all the time.
     scenario = load_scenario("default", [f"control_period={period}", f"duration={seconds + 20}"])

@@ -97,8 +97,8 @@ def lockstep_rate(processes, steps: int = 5000, control_period: float = 0.001) -
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from car_common.ros.loops import SubscriptionPoller
     from car_common.ros.codecs import make_drive_cmd
+    from car_common.ros.loops import SubscriptionPoller
 
     duration = steps * control_period
     processes.start_node("simulator", ["-p", f"control_period:={control_period}", "-p", f"duration:={duration}",

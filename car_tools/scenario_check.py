@@ -17,8 +17,19 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from car_control.reference.kinds import REFERENCE_KINDS, ReferenceKind
-from car_tools.scenario_schema import (MAX_STEPS, REQUIRED, SCHEMA, Key, _fail, _join, _one_line, _plain,
-                                       _short, children, unknown_key_error)
+from car_tools.scenario_schema import (
+    MAX_STEPS,
+    REQUIRED,
+    SCHEMA,
+    Key,
+    _fail,
+    _join,
+    _one_line,
+    _plain,
+    _short,
+    children,
+    unknown_key_error,
+)
 
 
 class ScenarioLoader(yaml.SafeLoader):

@@ -23,12 +23,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from car_common.bounds import DEFAULT_BOUNDS
+from car_common.frames import quaternion_to_yaw, through_quaternion
+from car_common.ros.codecs import make_drive_cmd, parse_drive_cmd, time_to_ns
+from car_common.ros.qos import STREAM_QOS
+from car_common.types import DriveCommand
 from car_control.reference.kinds import build_reference_from_spec
 from car_control.strategies import make_strategy
-from car_common.frames import quaternion_to_yaw, through_quaternion
-from car_common.ros.qos import STREAM_QOS
-from car_common.ros.codecs import make_drive_cmd, parse_drive_cmd, time_to_ns
-from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle
 from car_tools.ros_run import controller_args, planner_args, simulator_args
 from car_tools.scenario import load_scenario

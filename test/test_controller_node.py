@@ -23,15 +23,15 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from car_common.frames import through_quaternion
+from car_common.ros.codecs import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
+from car_common.types import Measurement
 from car_control.nodes.controller_node import LATCHED, STATE_QOS
 from car_control.nodes.controller_params import controller_arguments, gain_default
 from car_control.nodes.reference_wire import goal_to_msg, trajectory_to_msg
 from car_control.reference.kinds import build_reference
 from car_control.reference.types import Goal
 from car_control.strategies import BUILTIN_STRATEGIES, make_strategy, strategy_class
-from car_common.frames import through_quaternion
-from car_common.ros.codecs import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
-from car_common.types import Measurement
 from car_tools.processes import ProcessGroup, ros_environment, wait_until
 
 START_TIMEOUT = 30.0

@@ -12,14 +12,22 @@ import struct
 import pytest
 
 pytest.importorskip("rclpy")
-from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from car_common.ros.codecs import (ClockEncoder, JointStateEncoder, JointStateFields, OdomEncoder,  # noqa: E402
-                                   OdomPose, decode_joint_state, decode_odom)
+from car_common.ros.codecs import (  # noqa: E402
+    ClockEncoder,
+    JointStateEncoder,
+    JointStateFields,
+    OdomEncoder,
+    OdomPose,
+    decode_joint_state,
+    decode_odom,
+)
 
 DECODERS = (decode_odom, decode_joint_state)
 SHAPES = {decode_odom: OdomPose, decode_joint_state: JointStateFields}

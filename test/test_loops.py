@@ -8,7 +8,6 @@ pytest.importorskip("rclpy")
 
 from car_common.ros import loops  # noqa: E402
 
-
 # -- the loops, on fakes --------------------------------------------------------------------------
 
 class Calls:

@@ -8,10 +8,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from car_control.reference.path import PathSequence, SampledPath, find_cusps
-from car_control.reference.path_coordinates import (PathTracker, path_alphas, path_chained, path_chained_inputs,
-                                                    path_kinematics, to_path_coordinates, x2_partials)
 from car_common.types import DriveCommand
+from car_control.reference.path import PathSequence, SampledPath, find_cusps
+from car_control.reference.path_coordinates import (
+    PathTracker,
+    path_alphas,
+    path_chained,
+    path_chained_inputs,
+    path_kinematics,
+    to_path_coordinates,
+    x2_partials,
+)
 from car_sim.vehicle import Vehicle, VehicleConfig
 
 L = 1.0

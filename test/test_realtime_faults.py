@@ -8,7 +8,6 @@ import math
 import os
 import signal
 
-
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry

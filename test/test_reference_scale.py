@@ -13,15 +13,15 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from car_control.nodes.controller_node import LATCHED, STATE_QOS
-from car_control.nodes.controller_params import controller_arguments
-from car_control.nodes.planner_node import planner_arguments
-from car_control.reference.kinds import build_reference
-from car_control.nodes.reference_wire import trajectory_to_msg
-from car_control.strategies import make_strategy
 from car_common.frames import through_quaternion
 from car_common.ros.codecs import make_joint_states, make_odom, parse_drive_cmd, time_to_ns
 from car_common.types import Measurement
+from car_control.nodes.controller_node import LATCHED, STATE_QOS
+from car_control.nodes.controller_params import controller_arguments
+from car_control.nodes.planner_node import planner_arguments
+from car_control.nodes.reference_wire import trajectory_to_msg
+from car_control.reference.kinds import build_reference
+from car_control.strategies import make_strategy
 
 pytestmark = pytest.mark.ros
 START_TIMEOUT = 60.0   # s, only stops a hung test (before the fix the planner needed minutes)

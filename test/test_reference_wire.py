@@ -5,7 +5,10 @@ import math
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
 from rclpy.serialization import deserialize_message, serialize_message
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from car_common.ros.codecs import time_to_ns
 from car_control.nodes import reference_wire as wire
@@ -15,9 +18,6 @@ from car_control.reference.builder import path_points
 from car_control.reference.kinds import build_reference
 from car_control.reference.trajectory import SampledTrajectory
 from car_control.reference.types import Goal
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
-from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 COLUMNS = ("x", "y", "theta", "dx", "dy", "dtheta", "ddx", "ddy", "ddtheta")
 

@@ -4,12 +4,17 @@ import math
 import numpy as np
 import pytest
 
+from car_common.types import DriveCommand
 from car_control.chained import to_chained
 from car_control.curves import make_curve
-from car_control.reference.flat_output import (RestToRestTiming, TimedCurve, car_reference, chained_reference,
-                                               heading_rates)
+from car_control.reference.flat_output import (
+    RestToRestTiming,
+    TimedCurve,
+    car_reference,
+    chained_reference,
+    heading_rates,
+)
 from car_control.reference.trajectory import SampledTrajectory
-from car_common.types import DriveCommand
 from car_sim.vehicle import Vehicle, VehicleConfig
 
 

@@ -1,7 +1,7 @@
 """The hot-path CDR decoders agree with rclpy's own serialization, and refuse garbage."""
 import math
-import struct
 import random
+import struct
 
 import pytest
 from nav_msgs.msg import Odometry
@@ -83,8 +83,14 @@ def test_encoders_write_what_rclpy_reads_back_as_the_same_message():
     from rosgraph_msgs.msg import Clock
 
     from car_common.frames import yaw_to_quaternion
-    from car_common.ros.codecs import (ClockEncoder, JointStateEncoder, OdomEncoder, make_drive_cmd, make_joint_states,
-                                      make_odom)
+    from car_common.ros.codecs import (
+        ClockEncoder,
+        JointStateEncoder,
+        OdomEncoder,
+        make_drive_cmd,
+        make_joint_states,
+        make_odom,
+    )
     from car_common.types import Measurement
 
     rng = random.Random(4)

@@ -1,8 +1,8 @@
 """Lockstep and realtime protocols of the simulator core, without ROS."""
 import math
 
-from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore
 from car_common.types import DriveCommand
+from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore
 from car_sim.vehicle import Vehicle, VehicleConfig
 
 PERIOD_NS = 10_000_000

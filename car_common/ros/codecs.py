@@ -42,7 +42,6 @@ from car_common.contract import BASE_FRAME, DRIVE_JOINT, ODOM_FRAME, REAR_WHEEL_
 from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_common.types import DriveCommand, Measurement, State
 
-
 NON_FINITE = "non-finite value"
 DRIVE = DRIVE_JOINT
 STEERING = STEERING_JOINT

@@ -62,20 +62,28 @@ from std_msgs.msg import String
 from car_common.bounds import WORKSPACE_BOUND, bounds_from, reference_points_problem
 from car_common.contract import DIAGNOSTICS, DRIVE_CMD, INITIAL_POSE, JOINT_STATES, ODOM
 from car_common.contract import REFERENCE_SPEC as SPEC_TOPIC
+from car_common.ros.codecs import ControlWire, JointStateFields, OdomPose
+from car_common.ros.loops import SubscriptionPoller, spin_answering, spin_lockstep
 from car_common.ros.params import ParameterUpdates, declare
+from car_common.ros.qos import LATCHED, STATE_QOS, STREAM_QOS
 from car_common.ros.startup import create_node, freeze_heap
 from car_control.command_policy import Command, CommandPolicy
 from car_control.nodes.controller_diagnostics import controller_diagnostics
-from car_control.nodes.controller_params import (LOCKSTEP, REBUILDING, change_summary, controller_specs,
-                                                 describe_parameters, discover_strategies, gain_owners, make_strategy)
+from car_control.nodes.controller_params import (
+    LOCKSTEP,
+    REBUILDING,
+    change_summary,
+    controller_specs,
+    describe_parameters,
+    discover_strategies,
+    gain_owners,
+    make_strategy,
+)
 from car_control.nodes.reference_wire import REFERENCE_WIRE
 from car_control.reference.kinds import REFERENCE_KINDS, ReferenceKind
 from car_control.reference.spec import is_head_of, spec_to_trajectory
 from car_control.state_pairing import StatePairing
 from car_control.strategies.base import Strategy
-from car_common.ros.qos import LATCHED, STATE_QOS, STREAM_QOS
-from car_common.ros.loops import SubscriptionPoller, spin_answering, spin_lockstep
-from car_common.ros.codecs import ControlWire, JointStateFields, OdomPose
 
 PAIR_BUFFER = 16            # unmatched odom / joint_states kept, per topic
 REALTIME_PAIR_BUFFER = 100  # realtime: a whole queue (STATE_QOS depth), so a backlog drained one topic

@@ -57,8 +57,12 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from car_common import contract
 from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_common.ros.codecs import ns_to_time
-from car_control.nodes.trajectory_wire import (BASE_JOINT, TRAJECTORY_ARRAYS, trajectory_arrays_from_cdr,
-                                               trajectory_arrays_from_msg)
+from car_control.nodes.trajectory_wire import (
+    BASE_JOINT,
+    TRAJECTORY_ARRAYS,
+    trajectory_arrays_from_cdr,
+    trajectory_arrays_from_msg,
+)
 from car_control.reference.builder import ReferenceRequest, path_from_points, path_points_of
 from car_control.reference.kinds import REFERENCE_KINDS, ReferenceKind
 from car_control.reference.spec import HEAD_SAMPLES, trajectory_spec

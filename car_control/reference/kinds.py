@@ -26,8 +26,13 @@ from types import MappingProxyType
 from typing import Any, Callable, Mapping, Sequence
 
 from car_common import contract
-from car_control.reference.builder import (ReferenceRequest, build_goal, build_path_reference, build_trajectory,
-                                           check_request)
+from car_control.reference.builder import (
+    ReferenceRequest,
+    build_goal,
+    build_path_reference,
+    build_trajectory,
+    check_request,
+)
 
 
 class ReferenceKind(enum.StrEnum):

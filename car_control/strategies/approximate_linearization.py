@@ -29,7 +29,6 @@ from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 
 
-
 @dataclass(frozen=True)
 class Gains:
     lambda1: float = gain(5.0, "eigenvalue -lambda1 of the x1 error (k1 = lambda1), 1/s", minimum=0.0,

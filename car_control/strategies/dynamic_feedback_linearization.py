@@ -43,7 +43,6 @@ from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 
 
-
 @dataclass(frozen=True)
 class Gains:
     form: str = choice("chained", ("chained", "car", "general"),

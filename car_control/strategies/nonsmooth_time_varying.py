@@ -36,11 +36,11 @@ import math
 from dataclasses import dataclass
 from typing import Any, Sequence
 
+from car_common.frames import to_frame
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.types import Goal
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 from car_control.strategies.smooth_time_varying import chained_to_car, goal_chained_state
-from car_common.frames import to_frame
 
 Monomial = tuple[int, ...]  # exponents of (f, f', f'', ...)
 

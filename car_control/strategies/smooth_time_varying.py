@@ -34,11 +34,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from car_common.frames import to_frame
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path_coordinates import PathTracker, path_chained, path_chained_inputs
 from car_control.reference.types import Goal
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
-from car_common.frames import to_frame
 
 
 def goal_chained_state(state: State, goal: Goal, wheelbase: float, cos_margin: float

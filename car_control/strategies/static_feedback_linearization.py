@@ -33,7 +33,6 @@ from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
 
-
 @dataclass(frozen=True)
 class Gains:
     delta: float = gain(0.5, "Delta: distance of the output point P ahead of the front wheel, m "

@@ -47,26 +47,25 @@ import time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from nav_msgs.msg import Odometry
 
+from car_common.bounds import bounds_from, pose_problem
 from car_common.contract import CLOCK, CMD_VEL, DIAGNOSTICS, DRIVE_CMD, INITIAL_POSE, JOINT_STATES, ODOM
 from car_common.frames import quaternion_to_yaw
-from car_common.ros.startup import create_node, freeze_heap
-from car_common.bounds import pose_problem
-from car_common.bounds import bounds_from
 from car_common.parameters import help_lines
-from car_sim.nodes.simulator_params import PARAMETERS, vehicle_config
-from car_common.ros.params import ParameterUpdates, declare
-from car_common.ros.qos import STREAM_QOS
 from car_common.ros.codecs import WorldWire, ns_to_time, time_to_ns
 from car_common.ros.loops import SubscriptionPoller, spin_for, spin_lockstep
-from car_sim.nodes.realtime import RealtimeTicks, run_realtime
-from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore
+from car_common.ros.params import ParameterUpdates, declare
+from car_common.ros.qos import STREAM_QOS
+from car_common.ros.startup import create_node, freeze_heap
 from car_common.types import DriveCommand
-from car_sim.vehicle import steering_for_yaw_rate, Vehicle, initial_state_problem
+from car_sim.nodes.realtime import RealtimeTicks, run_realtime
+from car_sim.nodes.simulator_params import PARAMETERS, vehicle_config
+from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore
+from car_sim.vehicle import Vehicle, initial_state_problem, steering_for_yaw_rate
 
 INF = math.inf
 
