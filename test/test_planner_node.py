@@ -139,7 +139,7 @@ def test_bad_parameters_refused_naming_the_parameter(client, processes):
         ({"curve": "spiral"}, ["curve", "sinusoid", "circle"]),
         ({"direction": "sideways"}, ["direction", "forward", "backward"]),
         ({"reference_kind": "wish"}, ["reference_kind", "trajectory", "path", "goal"]),
-        ({"goal": [1.0, float("nan"), 0.0]}, ["goal", "3 finite numbers"]),
+        ({"goal": [1.0, float("nan"), 0.0]}, ["goal", "3 numbers, each finite"]),
         ({"goal": [1e300, 0.0, 0.0]}, ["goal", "workspace", "1000 m"]),
         ({"wheelbase": 0.0}, ["wheelbase", "> 0"]),
         ({"curve_params": "{radius: 1"}, ["curve_params", "mapping"]),

@@ -5,34 +5,14 @@ A thin ROS shell around the table of reference kinds: it builds the reference wi
 ``build_reference``), so ROS and headless runs follow identical references, and publishes what the
 kind's row of :data:`car_control.nodes.reference_wire.REFERENCE_WIRE` packs.
 
-Parameters (``--ros-args -p name:=value``; every one may be changed at run time, a change that is
-accepted rebuilds and republishes the reference):
-
-==================  =====================  =====================================================
-name                default                meaning / valid range
-==================  =====================  =====================================================
-reference_kind      ``trajectory``         trajectory | path | goal
-curve               ``sinusoid``           one of ``car_control.curves.curve_names()``
-                                           (trajectory and path)
-curve_params        ``""``                 the curve's parameters as a YAML/JSON mapping in ONE
-                                           string, e.g. ``{amplitude: 1.0, angular_frequency: 3.14}``;
-                                           empty = the curve's defaults. On a command line quote
-                                           it so the ROS argument parser keeps it a string:
-                                           ``-p 'curve_params:="{amplitude: 1.0}"'``
-                                           (:func:`planner_arguments` does this)
-start_time          ``0.0``                s, >= 0: sim time at which the curve's time is 0
-                                           (trajectory)
-duration            ``10.0``               s, > 0: the run's length; the trajectory covers sim
-                                           time [start_time, duration] (at least one period), a
-                                           path the curve over [0, duration]
-sample_period       ``0.001``              s, in [1e-6, 1]: trajectory sample spacing (the
-                                           controller samples this table; default = the control
-                                           period). At most 1,000,000 samples.
-direction           ``forward``            forward | backward (the sign of v in (21))
-goal                ``[0.0, 0.0, 0.0]``    [x m, y m, theta rad], finite, within the workspace
-                                           (|x|, |y| <= 1000 m, car_common.bounds) (goal)
-wheelbase           ``1.0``                m, > 0
-==================  =====================  =====================================================
+Parameters (``--ros-args -p name:=value``; ``planner --help`` lists them with their defaults and
+valid ranges, generated from :func:`parameter_table`): ``reference_kind``, ``curve``,
+``curve_params``, ``start_time``, ``duration``, ``sample_period``, ``direction``, ``goal`` and
+``wheelbase``. Every one may be changed at run time; a change that is accepted rebuilds and
+republishes the reference. ``curve_params`` is ONE string holding a YAML/JSON mapping; on a command
+line quote it so the ROS argument parser keeps it a string: ``-p 'curve_params:="{amplitude: 1.0}"'``
+(:func:`planner_arguments` does this). A trajectory has at most :data:`MAX_TRAJECTORY_SAMPLES`
+samples.
 
 Topics (all latched: reliable, TRANSIENT_LOCAL, depth 1; formats in
 :mod:`car_control.nodes.reference_wire` and :mod:`car_control.reference.spec`):
@@ -70,15 +50,15 @@ from typing import Any, Mapping, Sequence
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from car_common import contract
 from car_common.bounds import DEFAULT_BOUNDS, pose_problem
+from car_common.parameters import Spec, help_lines
+from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.qos import LATCHED
 from car_common.ros.startup import create_node
-from car_common.ros.legacy_params import Param, check_value, coerce, finite_list, one_of, positive
 from car_control.nodes.reference_wire import REFERENCE_WIRE
 from car_control.reference.builder import DIRECTIONS, ReferenceRequest
 from car_control.reference.kinds import KIND_NAMES, REFERENCE_KINDS, ReferenceKind, build_from_request
@@ -94,83 +74,83 @@ def _curve_names() -> list[str]:
     return curve_names()
 
 
-def parse_curve_params(text: Any) -> dict[str, Any]:
-    """The curve parameters from the ``curve_params`` string (YAML or JSON mapping; '' = {})."""
+CURVE_PARAMS_TEXT = "a YAML/JSON mapping name -> value"
+
+
+def _load_curve_params(text: Any) -> tuple[dict[str, Any], str]:
+    """``(params, "")`` from the ``curve_params`` string (YAML or JSON mapping; '' = {}), or
+    ``({}, what is wrong)``."""
     if not isinstance(text, str):
-        raise ValueError(f"parameter 'curve_params' must be a YAML/JSON mapping in a string, got {text!r}")
+        return {}, "not a string"
     if not text.strip():
-        return {}
+        return {}, ""
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ValueError(f"parameter 'curve_params' must be a YAML/JSON mapping, got {text!r} ({exc})") from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        return {}, f"{getattr(exc, 'problem', None) or type(exc).__name__}{where}"
     if value is None:
-        return {}
+        return {}, ""
     if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
-        raise ValueError(f"parameter 'curve_params' must be a mapping name -> value, got {text!r}")
+        return {}, "not a mapping with string keys"
+    return value, ""
+
+
+def curve_params_problem(text: Any) -> str:
+    """``""`` when ``text`` is a valid ``curve_params`` string, else what is wrong with it."""
+    return _load_curve_params(text)[1]
+
+
+def parse_curve_params(text: Any) -> dict[str, Any]:
+    """The curve parameters from the ``curve_params`` string (YAML or JSON mapping; '' = {});
+    ValueError naming the parameter and what it must be."""
+    value, problem = _load_curve_params(text)
+    if problem:
+        raise ValueError(f"parameter 'curve_params' must be {CURVE_PARAMS_TEXT}, got {text!r} ({problem})")
     return value
 
 
-def _start_time_ok(x: Any) -> bool:
-    return isinstance(x, float) and math.isfinite(x) and x >= 0
-
-
-def _sample_period_ok(x: Any) -> bool:
-    return isinstance(x, float) and 1e-6 <= x <= 1.0
-
-
-def _curve_ok(x: Any) -> bool:
-    return isinstance(x, str) and x in _curve_names()
-
-
-def _curve_params_ok(x: Any) -> bool:
-    try:
-        parse_curve_params(x)
-    except ValueError:
-        return False
-    return True
-
-
-def _goal_ok(x: Any) -> bool:
-    return finite_list(3)(x) and not pose_problem(DEFAULT_BOUNDS, *x)
-
-
-def parameter_table() -> list[Param]:
-    curves = ", ".join(_curve_names())
+def parameter_table() -> list[Spec]:
+    """The planner's parameters (every one may be changed at run time)."""
     return [
-        Param("reference_kind", ReferenceKind.TRAJECTORY.value, "What to publish: " + ", ".join(KIND_NAMES) + ".",
-              "one of " + ", ".join(KIND_NAMES), one_of(*KIND_NAMES), read_only=False),
-        Param("curve", "sinusoid", "Built-in curve of the trajectory or path.", "one of " + curves, _curve_ok,
-              read_only=False),
-        Param("curve_params", "", "Curve parameters: a YAML/JSON mapping in one string, '' for the defaults.",
-              "a YAML/JSON mapping name -> value", _curve_params_ok, read_only=False),
-        Param("start_time", 0.0, "Sim time at which the curve's time is 0 (trajectory), s.", "finite, >= 0 s",
-              _start_time_ok, read_only=False),
-        Param("duration", 10.0, "Length of the run the reference covers, s.", "finite, > 0 s", positive,
-              read_only=False),
-        Param("sample_period", 0.001, "Trajectory sample spacing, s (default: the control period).",
-              "in [1e-6, 1] s", _sample_period_ok, read_only=False),
-        Param("direction", "forward", "Direction of motion along the curve (sign of v in (21)).",
-              "one of " + ", ".join(DIRECTIONS), one_of(*DIRECTIONS), read_only=False),
-        Param("goal", [0.0, 0.0, 0.0], "Goal pose [x m, y m, theta rad] (goal).",
-              f"3 finite numbers, |x|, |y| <= {DEFAULT_BOUNDS.workspace:g} m (the workspace)", _goal_ok,
-              read_only=False),
-        Param("wheelbase", 1.0, "Wheelbase l of the car, m.", "finite, > 0 m", positive, read_only=False),
+        Spec("reference_kind", ReferenceKind.TRAJECTORY.value, "What to publish.", choices=tuple(KIND_NAMES),
+             read_only=False),
+        Spec("curve", "sinusoid", "Built-in curve of the trajectory or path.", choices=tuple(_curve_names()),
+             read_only=False),
+        Spec("curve_params", "", "Curve parameters: a YAML/JSON mapping in one string, '' for the curve's "
+             "defaults.", check=curve_params_problem, check_text=CURVE_PARAMS_TEXT,
+             read_only=False),
+        Spec("start_time", 0.0, "Sim time at which the curve's time is 0 (trajectory).", "s", minimum=0.0,
+             read_only=False),
+        Spec("duration", 10.0, "Length of the run: a trajectory covers sim time [start_time, duration] (at "
+             "least one period), a path the curve over [0, duration].", "s", minimum=0.0, exclusive_minimum=True,
+             read_only=False),
+        Spec("sample_period", 0.001, "Trajectory sample spacing (default: the control period).", "s",
+             minimum=1e-6, maximum=1.0, read_only=False),
+        Spec("direction", "forward", "Direction of motion along the curve (sign of v in (21)).",
+             choices=tuple(DIRECTIONS), read_only=False),
+        Spec("goal", [0.0, 0.0, 0.0], "Goal pose [x m, y m, theta rad] (goal).", length=3,
+             check=lambda g: pose_problem(DEFAULT_BOUNDS, *g),
+             check_text=f"|x|, |y| <= {DEFAULT_BOUNDS.workspace:g} m (the workspace)", read_only=False),
+        Spec("wheelbase", 1.0, "Wheelbase l of the car.", "m", minimum=0.0, exclusive_minimum=True,
+             read_only=False),
     ]
 
 
-def check_values(table: Sequence[Param], values: Mapping[str, Any]) -> None:
-    """Raise ValueError naming the first invalid parameter (single values, then their combination)."""
-    for p in table:
-        problem = check_value(p, values[p.name])
-        if problem:
-            raise ValueError(problem)
+def check_samples(values: Mapping[str, Any]) -> None:
+    """Raise ValueError when a trajectory of validated ``values`` would exceed
+    :data:`MAX_TRAJECTORY_SAMPLES` (the one rule across parameters)."""
     if values["reference_kind"] == ReferenceKind.TRAJECTORY:
         span = max(values["duration"] - values["start_time"], values["sample_period"])
         samples = int(math.ceil(span / values["sample_period"])) + 1
         if samples > MAX_TRAJECTORY_SAMPLES:
             raise ValueError(f"parameters 'duration' and 'sample_period' give {samples} trajectory samples; "
                              f"at most {MAX_TRAJECTORY_SAMPLES} (raise sample_period or shorten duration)")
+
+
+def help_text() -> str:
+    return "\n".join([__doc__, "Parameters (--ros-args -p name:=value):", *help_lines(parameter_table())])
 
 
 def request_of(values: Mapping[str, Any]) -> ReferenceRequest:
@@ -222,17 +202,10 @@ def planner_arguments(reference_kind: str = ReferenceKind.TRAJECTORY, curve: str
 class PlannerNode(Node):
     def __init__(self) -> None:
         super().__init__("planner")
-        self.table = parameter_table()
-        self.by_name = {p.name: p for p in self.table}
-        descriptors = {}
-        from car_common.ros.legacy_params import descriptor  # the shared descriptor format
-
-        for p in self.table:
-            descriptors[p.name] = descriptor(p)
-            self.declare_parameter(p.name, p.default, descriptors[p.name])
-        self.values = {p.name: coerce(p, self.get_parameter(p.name).value) for p in self.table}
-        check_values(self.table, self.values)
-        self.reference, self.messages = build(self.values)  # ValueError: refused at start-up
+        table = parameter_table()
+        self.values = declare(self, table)   # ValueError: refused at start-up
+        check_samples(self.values)
+        self.reference, self.messages = build(self.values)
 
         # Every topic of every kind of the table (the kind can change at run time).
         self.publishers_by_topic = {}
@@ -244,46 +217,26 @@ class PlannerNode(Node):
         self.publications = 0
         self.refusals = 0
         self.last_refusal = ""
-        self._pending: tuple[dict, Any, list[tuple[str, Any]]] | None = None
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        self.updates = ParameterUpdates(self, table, self.values, self._check, self._apply, self._refused)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_diagnostics, clock=self._wall)
         self.publish_reference()
 
     # -- parameters -----------------------------------------------------------------------------
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        try:
-            candidate = dict(self.values)
-            touched = False
-            for param in params:
-                p = self.by_name.get(param.name)
-                if p is None:
-                    continue
-                candidate[p.name] = coerce(p, param.value)
-                touched = True
-            if not touched:
-                return SetParametersResult(successful=True)
-            check_values(self.table, candidate)
-            reference, messages = build(candidate)
-        except ValueError as exc:
-            self.refusals += 1
-            self.last_refusal = str(exc)
-            self.get_logger().error(f"refused: {exc}")
-            return SetParametersResult(successful=False, reason=str(exc))
-        except Exception as exc:  # noqa: BLE001 - never crash in a callback
-            self.refusals += 1
-            self.last_refusal = f"{type(exc).__name__}: {exc}"
-            return SetParametersResult(successful=False, reason=self.last_refusal)
-        self._pending = (candidate, reference, messages)
-        return SetParametersResult(successful=True)
+    def _check(self, values: dict[str, Any], changed: set[str]) -> tuple[Any, list[tuple[str, Any]]]:
+        """The reference and messages of a candidate set of values (no side effect)."""
+        check_samples(values)
+        return build(values)
 
-    def _after_set_parameters(self, params) -> None:
-        if self._pending is None:
-            return
-        self.values, self.reference, self.messages = self._pending
-        self._pending = None
+    def _apply(self, values: dict[str, Any], changed: set[str], built: tuple[Any, list[tuple[str, Any]]]) -> None:
+        self.values = values
+        self.reference, self.messages = built
         self.publish_reference()
+
+    def _refused(self, reason: str) -> None:
+        self.refusals += 1
+        self.last_refusal = reason
+        self.get_logger().error(f"refused: {reason}")
 
     # -- publishing -------------------------------------------------------------------------------
     @property
@@ -330,7 +283,7 @@ class PlannerNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    node, code = create_node("planner", PlannerNode, argv, lambda: __doc__)
+    node, code = create_node("planner", PlannerNode, argv, help_text)
     if node is None:
         return code
     executor = rclpy.executors.SingleThreadedExecutor()
