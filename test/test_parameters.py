@@ -117,13 +117,48 @@ def test_every_node_parameter_default_is_valid_and_described():
     from car_bag.recorder_node import PARAMETERS as RECORDER
     from car_common.ros.params import descriptor
     from car_control.nodes.controller_params import controller_specs, discover_strategies
+    from car_control.nodes.planner_node import parameter_table
     from car_sim.nodes.simulator_params import PARAMETERS as SIMULATOR
 
-    for specs in (RECORDER, SIMULATOR, controller_specs(*discover_strategies())):
+    for specs in (RECORDER, SIMULATOR, controller_specs(*discover_strategies()), parameter_table()):
         for s in specs:
             assert validate(s, s.default) == s.default, s.name
             d = descriptor(s)
             assert d.additional_constraints == valid_text(s) and d.description.endswith(f"Valid: {valid_text(s)}.")
+
+
+def test_the_planner_ranges_are_the_ones_its_checks_accepted():
+    """The planner's table (once hand-written ranges beside separate checks): each spec accepts
+    exactly what the old check did, and refuses naming the parameter and its range."""
+    from car_control.curves import curve_names
+    from car_control.nodes.planner_node import parameter_table
+
+    specs = {s.name: s for s in parameter_table()}
+    assert all(not s.read_only for s in specs.values())
+    cases = {
+        "start_time": ([0.0, 0, 1e9], [-1e-12, math.nan, math.inf, True, "0"], "finite, >= 0 s"),
+        "duration": ([1e-12, 10, 1e9], [0.0, -1.0, math.nan, math.inf], "finite, > 0 s"),
+        "sample_period": ([1e-6, 0.001, 1.0, 1], [1e-6 * (1 - 1e-12), 0.0, 1.0 + 1e-12, math.nan], "in [1e-6, 1] s"),
+        "wheelbase": ([1e-9, 1.0, 3], [0.0, -1.0, math.inf], "finite, > 0 m"),
+        "reference_kind": (["trajectory", "path", "goal"], ["wish", "", 1.0], "one of trajectory, path, goal"),
+        "direction": (["forward", "backward"], ["sideways", None], "one of forward, backward"),
+        "curve": (curve_names(), ["spiral", ""], "one of " + ", ".join(curve_names())),
+        "curve_params": (["", "{}", "{radius: 2.0}", '{"amplitude": 1}', "~"], ["{radius: 1", "[1, 2]", "3", 3.0],
+                         "a YAML/JSON mapping name -> value"),
+        "goal": ([[1.0, 2.0, 0.0], (1000, -1000, 7.0), [0, 0, 0]],
+                 [[1.0, math.nan, 0.0], [1000.0 + 1e-9, 0.0, 0.0], [0.0, 0.0], [0.0] * 4, "000", [0.0, 0.0, math.inf]],
+                 "a list of 3 numbers, each finite, |x|, |y| <= 1000 m (the workspace)"),
+    }
+    assert set(cases) == set(specs)
+    for name, (good, bad, text) in cases.items():
+        assert valid_text(specs[name]) == text, name
+        for value in good:
+            assert problem(specs[name], value) == "", (name, value)
+        for value in bad:
+            reason = problem(specs[name], value)
+            assert reason.startswith(f"parameter '{name}' must be ") and text in reason, (name, value, reason)
+    assert "(expected ',' or '}'" in problem(specs["curve_params"], "{radius: 1")   # YAML's reason, one line
+    assert "workspace_bound" in problem(specs["goal"], [0.0, 1e300, 0.0])
 
 
 class _Node:

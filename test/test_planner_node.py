@@ -16,11 +16,11 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from car_common.contract import REFERENCE_SPEC as SPEC_TOPIC
 from car_control.nodes.planner_node import LATCHED, parse_curve_params, planner_arguments
+from car_control.nodes.reference_wire import msg_to_goal, msg_to_path_points, msg_to_trajectory
 from car_control.reference.kinds import build_reference
 from car_control.reference.spec import HEAD_SAMPLES, is_head_of, spec_to_trajectory
-from car_common.contract import REFERENCE_SPEC as SPEC_TOPIC
-from car_control.nodes.reference_wire import msg_to_goal, msg_to_path_points, msg_to_trajectory
 from car_tools.processes import wait_until
 
 START_TIMEOUT = 30.0  # s: a loaded 2-core machine starts Python + rclpy slowly
@@ -49,7 +49,8 @@ def spin_until(node, predicate, timeout: float) -> bool:
 def set_parameters(node, target: str, values: dict, atomically: bool = False, timeout: float = 20.0):
     """Results of ``set_parameters`` (one per parameter, applied one by one) or, with
     ``atomically``, the single result of ``set_parameters_atomically`` (all checked together)."""
-    srv, name = (SetParametersAtomically, "set_parameters_atomically") if atomically else (SetParameters, "set_parameters")
+    srv, name = ((SetParametersAtomically, "set_parameters_atomically") if atomically
+                 else (SetParameters, "set_parameters"))
     cli = node.create_client(srv, f"/{target}/{name}")
     try:
         assert spin_until(node, cli.service_is_ready, timeout), f"{target}/{name} not available"
