@@ -3,10 +3,10 @@ scenario key that ``--set`` accepts (from the one schema table, :data:`car_tools
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
+from car_common.parameters import valid_text
 from car_control.strategies import strategy_class, strategy_names
-from car_control.strategies.base import describe_range
+from car_control.strategies.base import gain_specs
 from car_tools.scenario import find_scenario, scenario_names
 from car_tools.scenario_schema import settable_keys
 
@@ -14,7 +14,8 @@ from car_tools.scenario_schema import settable_keys
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("what", nargs="?", choices=("all", "strategies", "scenarios", "keys"),
                         default="all", help="what to list (keys: every scenario key --set accepts)")
-    parser.add_argument("-v", "--verbose", action="store_true", help="show every gain with its range, and the scenario keys")
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="show every gain with its range, and the scenario keys")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -29,9 +30,8 @@ def run(args: argparse.Namespace) -> int:
             doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
             print(f"  {name:34s} {doc}")
             if args.verbose:
-                for f in dataclasses.fields(cls.Gains):
-                    print(f"      {name}.{f.name} = {f.default!r}  ({describe_range(f.metadata)}) "
-                          f"{f.metadata.get('doc', '')}")
+                for s in gain_specs(cls.Gains, name):
+                    print(f"      {s.name} = {s.default!r}  ({valid_text(s)}) {s.description}")
     if args.what in ("all", "scenarios"):
         import yaml
         print("scenarios:")

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Mapping, Sequence
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds, saturate_command, state_problem
-from car_common.parameters import FLOAT, FLOAT_LIST, INT, STR, Spec, renamed, valid_text, validate
+from car_common.parameters import FLOAT, FLOAT_LIST, INT, STR, Spec, renamed, validate
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.types import Reference
 
@@ -71,11 +71,6 @@ def gain_spec(f: dataclasses.Field, prefix: str = "") -> Spec:
 def gain_specs(gains_type: type, prefix: str = "") -> list[Spec]:
     """The specs of every gain of a ``Gains`` dataclass, named ``<prefix>.<gain>``."""
     return [gain_spec(f, prefix) for f in dataclasses.fields(gains_type)]
-
-
-def describe_range(meta: Mapping[str, Any]) -> str:
-    """The valid range of a gain (from the metadata of its field), as text."""
-    return valid_text(meta["spec"])
 
 
 def validate_gains(prefix: str, gains_type: type, values: Mapping[str, Any] | None) -> Any:
