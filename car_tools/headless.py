@@ -45,8 +45,10 @@ class RunResult:
 
 #: Sim-time spacing of the strategy diagnostics kept in ``diagnostics.csv``, s.
 DIAGNOSTICS_PERIOD = 0.01
-#: The controller's ``reference_timeout`` in a ROS run (``car_tools.ros_run.controller_args``), s:
-#: a trajectory is stale (zero commands) once ``t > end + this``.
+#: The controller's ``reference_timeout`` of a run, s, here and in a ROS run
+#: (``car_tools.ros_run.controller_args`` imports it): how long the first state may wait for the
+#: latched reference (wall s; generous, so a loaded machine cannot change the run), and a trajectory
+#: is stale (zero commands) once ``t > end + this`` (sim s), in both runners alike.
 RUN_REFERENCE_TIMEOUT_S = 20.0
 
 

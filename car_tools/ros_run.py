@@ -24,6 +24,7 @@ from typing import Any, Mapping
 
 from car_common import contract
 from car_control.nodes.reference_wire import REFERENCE_WIRE
+from car_tools.headless import RUN_REFERENCE_TIMEOUT_S
 from car_tools.placement import describe as describe_placement
 from car_tools.placement import plan as plan_placement
 from car_tools.processes import ProcessGroup, ros_environment
@@ -80,9 +81,10 @@ def planner_args(s: Scenario) -> list[str]:
                              direction=r.direction, goal=list(r.goal), wheelbase=s.vehicle.wheelbase)
 
 
-def controller_args(s: Scenario, mode: str, reference_timeout: float = 20.0) -> list[str]:
+def controller_args(s: Scenario, mode: str, reference_timeout: float = RUN_REFERENCE_TIMEOUT_S) -> list[str]:
     """The controller's parameters for ``s``. ``reference_timeout`` (wall s) is how long the first
-    state may wait for the latched reference: generous, so a loaded machine cannot change the run."""
+    state may wait for the latched reference: generous, so a loaded machine cannot change the run
+    (the headless runner's policy uses the same value)."""
     from car_control.nodes.controller_params import controller_arguments
 
     return controller_arguments(s.strategy.name, dict(s.strategy.gains), wheelbase=s.vehicle.wheelbase, mode=mode,
