@@ -96,7 +96,8 @@ def _progress(clock_ns: int | None, total: float, started: float) -> str:
         return "waiting for the simulator..."
     t = clock_ns * 1e-9
     wall = time.monotonic() - started
-    return f"sim time {t:7.2f} / {total:.2f} s  ({100 * t / total:5.1f} %, {t / wall if wall > 0 else 0:.2f}x real time)"
+    speed = t / wall if wall > 0 else 0
+    return f"sim time {t:7.2f} / {total:.2f} s  ({100 * t / total:5.1f} %, {speed:.2f}x real time)"
 
 
 

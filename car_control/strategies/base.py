@@ -155,7 +155,8 @@ class Strategy(ABC):
         if not (math.isfinite(v1) and math.isfinite(v2)):
             diagnostics = {k: v for k, v in out.diagnostics.items()
                            if isinstance(v, str) or math.isfinite(v)}
-            return StrategyOutput(0.0, 0.0, diagnostics, guard=(out.guard + " " if out.guard else "") + "non_finite_command")
+            guard = (out.guard + " " if out.guard else "") + "non_finite_command"
+            return StrategyOutput(0.0, 0.0, diagnostics, guard=guard)
         if abs(v1) > bounds.max_speed or abs(v2) > bounds.max_steering_rate:
             v1, v2, what = saturate_command(bounds, v1, v2)
             tokens = " ".join(f"saturated_{w}" for w in what.split())
