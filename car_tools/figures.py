@@ -80,20 +80,20 @@ def car_outline(x: float, y: float, theta: float, phi: float, wheelbase: float
                 ) -> dict[str, np.ndarray]:
     """Polylines (2 x k arrays) of a car drawn at rear-axle pose ``(x, y, theta)`` with steering ``phi``:
     body rectangle, rear axle with its wheels, and the steered front wheel."""
-    l = wheelbase
-    width, overhang, wheel = 0.5 * l, 0.2 * l, 0.25 * l
+    ell = wheelbase
+    width, overhang, wheel = 0.5 * ell, 0.2 * ell, 0.25 * ell
     c, s = math.cos(theta), math.sin(theta)
 
     def world(px: np.ndarray, py: np.ndarray) -> np.ndarray:
         return np.vstack((x + c * px - s * py, y + s * px + c * py))
 
-    body = world(np.array([-overhang, l + overhang, l + overhang, -overhang, -overhang]),
+    body = world(np.array([-overhang, ell + overhang, ell + overhang, -overhang, -overhang]),
                  np.array([-width / 2, -width / 2, width / 2, width / 2, -width / 2]))
     axle = world(np.array([0.0, 0.0]), np.array([-width / 2, width / 2]))
     rear_left = world(np.array([-wheel / 2, wheel / 2]), np.array([width / 2, width / 2]))
     rear_right = world(np.array([-wheel / 2, wheel / 2]), np.array([-width / 2, -width / 2]))
     cf, sf = math.cos(phi), math.sin(phi)
-    front = world(np.array([l - cf * wheel / 2, l + cf * wheel / 2]), np.array([-sf * wheel / 2, sf * wheel / 2]))
+    front = world(np.array([ell - cf * wheel / 2, ell + cf * wheel / 2]), np.array([-sf * wheel / 2, sf * wheel / 2]))
     return {"body": body, "axle": axle, "rear_left": rear_left, "rear_right": rear_right, "front": front}
 
 

@@ -56,11 +56,11 @@ def test_decimate_keeps_spikes_and_ends():
 
 
 def test_car_outline_geometry():
-    l = 2.0
-    parts = F.car_outline(1.0, 2.0, math.pi / 2, 0.3, l)
+    wheelbase = 2.0
+    parts = F.car_outline(1.0, 2.0, math.pi / 2, 0.3, wheelbase)
     front = parts["front"]
     centre = front.mean(axis=1)
-    np.testing.assert_allclose(centre, [1.0, 2.0 + l], atol=1e-12)  # front axle l ahead along the heading
+    np.testing.assert_allclose(centre, [1.0, 2.0 + wheelbase], atol=1e-12)  # front axle l ahead along the heading
     d = front[:, 1] - front[:, 0]
     assert math.atan2(d[1], d[0]) == pytest.approx(math.pi / 2 + 0.3)  # steered by phi
     axle = parts["axle"]

@@ -18,46 +18,46 @@ from car_control.reference.trajectory import SampledTrajectory
 from car_sim.vehicle import Vehicle, VehicleConfig
 
 
-def _open_loop(curve, l, duration, dt=0.001):
+def _open_loop(curve, wheelbase, duration, dt=0.001):
     """Drive the simulated car with v_d1, v_d2 from the reference initial state."""
-    ref0 = car_reference(curve.sample(0.0), l)
-    veh = Vehicle(VehicleConfig(wheelbase=l), (ref0.x, ref0.y, ref0.theta, ref0.phi))
+    ref0 = car_reference(curve.sample(0.0), wheelbase)
+    veh = Vehicle(VehicleConfig(wheelbase=wheelbase), (ref0.x, ref0.y, ref0.theta, ref0.phi))
     worst = 0.0
     for k in range(int(round(duration / dt))):
-        mid = car_reference(curve.sample(k * dt + dt / 2), l)  # midpoint hold: second-order accurate
+        mid = car_reference(curve.sample(k * dt + dt / 2), wheelbase)  # midpoint hold: second-order accurate
         veh.step(DriveCommand(mid.v1, mid.v2), dt)
-        ref = car_reference(curve.sample((k + 1) * dt), l)
+        ref = car_reference(curve.sample((k + 1) * dt), wheelbase)
         q = veh.state
         worst = max(worst, abs(q[0] - ref.x), abs(q[1] - ref.y),
                     abs(math.remainder(q[2] - ref.theta, 2 * math.pi)), abs(q[3] - ref.phi))
     return worst
 
 
-@pytest.mark.parametrize("name,params,direction,l", [
+@pytest.mark.parametrize("name,params,direction,wheelbase", [
     ("sinusoid", {}, "forward", 1.0), ("circle", {}, "forward", 0.1), ("circle", {}, "backward", 0.1),
     ("eight", {}, "forward", 0.1), ("eight", {}, "backward", 0.5), ("line", {"heading": 2.0}, "backward", 1.0)])
-def test_reference_inputs_reproduce_the_reference(name, params, direction, l):
-    assert _open_loop(make_curve(name, params, direction), l, 4.0) < 1e-4
+def test_reference_inputs_reproduce_the_reference(name, params, direction, wheelbase):
+    assert _open_loop(make_curve(name, params, direction), wheelbase, 4.0) < 1e-4
 
 
 def test_circle_values_of_the_chapter():
-    l, R, w = 0.1, 2.0, 0.5
-    ref = car_reference(make_curve("circle", {"radius": R, "angular_velocity": w}).sample(0.0), l)
-    assert ref[:6] == pytest.approx((0.0, 0.0, 0.0, math.atan(l / R), R * w, 0.0)) and ref.guard == ""
-    back = car_reference(make_curve("circle", {"radius": R, "angular_velocity": w}, "backward").sample(0.0), l)
-    assert abs(back.theta) == pytest.approx(math.pi) and back.phi == pytest.approx(-math.atan(l / R))
+    ell, R, w = 0.1, 2.0, 0.5
+    ref = car_reference(make_curve("circle", {"radius": R, "angular_velocity": w}).sample(0.0), ell)
+    assert ref[:6] == pytest.approx((0.0, 0.0, 0.0, math.atan(ell / R), R * w, 0.0)) and ref.guard == ""
+    back = car_reference(make_curve("circle", {"radius": R, "angular_velocity": w}, "backward").sample(0.0), ell)
+    assert abs(back.theta) == pytest.approx(math.pi) and back.phi == pytest.approx(-math.atan(ell / R))
     assert back.v1 == pytest.approx(-R * w)
 
 
 def test_phi_and_v2_against_finite_differences():
-    l = 0.4
+    ell = 0.4
     curve = make_curve("eight", {"size": 1.5, "angular_frequency": 0.8})
     h = 1e-5
     for t in (0.2, 1.7, 3.3):
-        ref = car_reference(curve.sample(t), l)
-        p, m = car_reference(curve.sample(t + h), l), car_reference(curve.sample(t - h), l)
+        ref = car_reference(curve.sample(t), ell)
+        p, m = car_reference(curve.sample(t + h), ell), car_reference(curve.sample(t - h), ell)
         assert (p.phi - m.phi) / (2 * h) == pytest.approx(ref.v2, rel=1e-6)                   # (20), (24)
-        assert (p.theta - m.theta) / (2 * h) == pytest.approx(math.tan(ref.phi) / l * ref.v1, rel=1e-6)  # (19)
+        assert (p.theta - m.theta) / (2 * h) == pytest.approx(math.tan(ref.phi) / ell * ref.v1, rel=1e-6)  # (19)
         th, dth, ddth = heading_rates(curve.sample(t))
         thp, dthp, _ = heading_rates(curve.sample(t + h))
         thm, dthm, _ = heading_rates(curve.sample(t - h))
@@ -67,16 +67,16 @@ def test_phi_and_v2_against_finite_differences():
 
 
 def test_chained_reference_matches_transform_of_car_reference():
-    l = 1.0
+    wheelbase = 1.0
     for t in (0.0, 0.3, 0.77):
         s = make_curve("sinusoid").sample(t)
-        ref = car_reference(s, l)
-        c = chained_reference(s, l)
-        assert c[:4] == pytest.approx(to_chained(ref.x, ref.y, ref.theta, ref.phi, l))
+        ref = car_reference(s, wheelbase)
+        c = chained_reference(s, wheelbase)
+        assert c[:4] == pytest.approx(to_chained(ref.x, ref.y, ref.theta, ref.phi, wheelbase))
         assert c.u1 == pytest.approx(1.0)
         assert c.u2 == pytest.approx(-math.pi ** 3 * math.cos(math.pi * t))  # (27)
-    assert chained_reference(make_curve("sinusoid").sample(0.0), l)[:4] == pytest.approx((0, 0, math.pi, 0))
-    singular = chained_reference(make_curve("circle").sample(math.pi / 2), l)
+    assert chained_reference(make_curve("sinusoid").sample(0.0), wheelbase)[:4] == pytest.approx((0, 0, math.pi, 0))
+    singular = chained_reference(make_curve("circle").sample(math.pi / 2), wheelbase)
     assert singular.guard == "chained_singularity" and all(math.isfinite(v) for v in singular[:6])
 
 
@@ -89,13 +89,13 @@ def test_zero_velocity_is_guarded():
 
 
 def test_timed_curve_rest_to_rest():
-    l = 0.5
+    wheelbase = 0.5
     geometry = make_curve("eight", {"angular_frequency": 1.0})
     timed = TimedCurve(geometry, RestToRestTiming(length=math.pi, duration=5.0))
     start = timed.sample(0.0)
     assert (start.dx, start.dy) == (0.0, 0.0)
-    ref = car_reference(start, l)
-    geo = car_reference(geometry.sample(0.0), l)
+    ref = car_reference(start, wheelbase)
+    geo = car_reference(geometry.sample(0.0), wheelbase)
     assert ref.guard == "" and ref.theta == pytest.approx(geo.theta) and ref.phi == pytest.approx(geo.phi)
     assert ref.v1 == 0.0 and ref.v2 == 0.0
     # Derivatives by the chain rule agree with finite differences, and the inputs reproduce it.
@@ -104,15 +104,15 @@ def test_timed_curve_rest_to_rest():
         s, p, m = timed.sample(t), timed.sample(t + h), timed.sample(t - h)
         assert [(p.x - m.x) / (2 * h), (p.ddx - m.ddx) / (2 * h), (p.ddy - m.ddy) / (2 * h)] == pytest.approx(
             [s.dx, s.dddx, s.dddy], rel=1e-5, abs=1e-6)
-    assert _open_loop(timed, l, 5.0) < 1e-4
+    assert _open_loop(timed, wheelbase, 5.0) < 1e-4
     with pytest.raises(ValueError):
         RestToRestTiming(0.0, 1.0)
 
 
 def test_sampled_trajectory_exact_at_nodes_and_interpolates():
-    l = 0.1
+    wheelbase = 0.1
     curve = make_curve("circle")
-    table = SampledTrajectory.from_curve(curve, start_time=2.0, duration=3.0, sample_period=0.01, wheelbase=l)
+    table = SampledTrajectory.from_curve(curve, start_time=2.0, duration=3.0, sample_period=0.01, wheelbase=wheelbase)
     assert len(table) == 301 and table.start_time == pytest.approx(2.0) and table.duration == pytest.approx(3.0)
     for i in (0, 1, 150, 300):
         s = table.sample(2.0 + i * 0.01)
@@ -130,9 +130,9 @@ def test_sampled_trajectory_exact_at_nodes_and_interpolates():
     between = table.sample(2.0 + (k + 0.5) * 0.01)
     assert abs(math.remainder(between.theta - table.theta[k], 2 * math.pi)) < 0.02
     assert between.direction == 1
-    back = SampledTrajectory.from_curve(make_curve("circle", None, "backward"), 0.0, 1.0, 0.01, l)
+    back = SampledTrajectory.from_curve(make_curve("circle", None, "backward"), 0.0, 1.0, 0.01, wheelbase)
     assert back.direction == -1 and back.sample(0.505).direction == -1
-    assert car_reference(back.sample(0.5), l).v1 == pytest.approx(-1.0)
+    assert car_reference(back.sample(0.5), wheelbase).v1 == pytest.approx(-1.0)
 
 
 def test_sampled_trajectory_validation():

@@ -69,13 +69,13 @@ class ApproximateLinearization(Strategy):
 
     def command(self, t: float, state: State, reference: Any) -> StrategyOutput:
         g = self.gains
-        l = self.wheelbase
+        wheelbase = self.wheelbase
         sample = reference.sample(t)
         guards = []
-        ref = chained_reference(sample, l)
+        ref = chained_reference(sample, wheelbase)
         if ref.guard:
             guards.append("reference_" + ref.guard)
-        (x1, x2, x3, x4), theta_c, phi_c, state_guards = guarded_chained_state(state, l, g.chained_margin)
+        (x1, x2, x3, x4), theta_c, phi_c, state_guards = guarded_chained_state(state, wheelbase, g.chained_margin)
         guards += state_guards
         e1, e2, e3, e4 = ref.x1 - x1, ref.x2 - x2, ref.x3 - x3, ref.x4 - x4
         ud1, ud2 = ref.u1, ref.u2
@@ -91,8 +91,8 @@ class ApproximateLinearization(Strategy):
                 u = math.copysign(g.min_reference_speed, u) if u != 0.0 else g.min_reference_speed
                 guards.append("reference_speed")
             u2 = ud2 + k2 * e2 + k3 / u * e3 + k4 / (u * u) * e4
-        v1, v2 = chained_inputs_to_car(u1, u2, theta_c, phi_c, l)            # (9)
-        car_ref = car_reference(sample, l)
+        v1, v2 = chained_inputs_to_car(u1, u2, theta_c, phi_c, wheelbase)    # (9)
+        car_ref = car_reference(sample, wheelbase)
         diagnostics: dict[str, float | str] = tracking_errors(state, car_ref)
         diagnostics.update({"e1": e1, "e2": e2, "e3": e3, "e4": e4, "u1": u1, "u2": u2,
                             "u_d1": ud1, "u_d2": ud2, "v_d1": car_ref.v1, "v_d2": car_ref.v2})

@@ -118,12 +118,12 @@ class DynamicFeedbackLinearization(Strategy):
 
     def _chained(self, t: float, state: State, s: Any) -> StrategyOutput:
         g = self.gains
-        l = self.wheelbase
+        wheelbase = self.wheelbase
         guards = []
         self._advance(t, s, s.dx, s.ddx)                         # (44) at t0: xi = (xd', xd'')
         if self._threshold(s.dx, s.direction):
             guards.append("xi1_reset")
-        xc, theta_c, phi_c, state_guards = guarded_chained_state(state, l, g.chained_margin)
+        xc, theta_c, phi_c, state_guards = guarded_chained_state(state, wheelbase, g.chained_margin)
         guards += state_guards
         xi1, xi2 = self._xi
         if self._map is None:                                     # (44)
@@ -140,13 +140,13 @@ class DynamicFeedbackLinearization(Strategy):
             self._xi_rate = r1
         else:                                                     # (50)
             u1, u2, self._xi_rate = self._map.control(xc, self._xi, r1, r2)
-        v1, v2 = chained_inputs_to_car(u1, u2, theta_c, phi_c, l)  # (9)
+        v1, v2 = chained_inputs_to_car(u1, u2, theta_c, phi_c, wheelbase)  # (9)
         return self._output(state, s, v1, v2, guards, {"u1": u1, "u2": u2, "r1": r1, "r2": r2})
 
     def _car(self, t: float, state: State, s: Any) -> StrategyOutput:
-        l = self.wheelbase
+        ell = self.wheelbase
         guards = []
-        ref = car_reference(s, l)
+        ref = car_reference(s, ell)
         # (52) at t0: xi1 = v_d1, xi2 = v_d1' = (xd' xd'' + yd' yd'')/v_d1.
         accel = (s.dx * s.ddx + s.dy * s.ddy) / ref.v1 if ref.v1 != 0.0 else 0.0
         self._advance(t, s, ref.v1, accel)
@@ -160,14 +160,14 @@ class DynamicFeedbackLinearization(Strategy):
         c, sn = math.cos(theta), math.sin(theta)
         tp = math.tan(phi_c)
         cp2 = math.cos(phi_c) ** 2
-        z1 = (x, xi1 * c, -xi1 * xi1 * tp * sn / l + xi2 * c)      # (52)
-        z2 = (y, xi1 * sn, xi1 * xi1 * tp * c / l + xi2 * sn)
+        z1 = (x, xi1 * c, -xi1 * xi1 * tp * sn / ell + xi2 * c)    # (52)
+        z2 = (y, xi1 * sn, xi1 * xi1 * tp * c / ell + xi2 * sn)
         r1 = self._r((s.x, s.dx, s.ddx, s.dddx), z1)
         r2 = self._r((s.y, s.dy, s.ddy, s.dddy), z2)
         v1 = xi1                                                    # (51)
-        v2 = (-3.0 * xi2 * cp2 * tp / xi1 - l * r1 * cp2 * sn / (xi1 * xi1)
-              + l * r2 * cp2 * c / (xi1 * xi1))
-        self._xi_rate = xi1 * xi1 * xi1 * tp * tp / (l * l) + r1 * c + r2 * sn
+        v2 = (-3.0 * xi2 * cp2 * tp / xi1 - ell * r1 * cp2 * sn / (xi1 * xi1)
+              + ell * r2 * cp2 * c / (xi1 * xi1))
+        self._xi_rate = xi1 * xi1 * xi1 * tp * tp / (ell * ell) + r1 * c + r2 * sn
         return self._output(state, s, v1, v2, guards, {"r1": r1, "r2": r2}, ref)
 
     def _output(self, state: State, s: Any, v1: float, v2: float, guards: list[str],

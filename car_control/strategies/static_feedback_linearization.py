@@ -66,22 +66,22 @@ class StaticFeedbackLinearization(Strategy):
 
     def command(self, t: float, state: State, reference: Any) -> StrategyOutput:
         g = self.gains
-        l, d = self.wheelbase, g.delta
+        ell, d = self.wheelbase, g.delta
         sample = reference.sample(t)
-        ref = car_reference(sample, l)
+        ref = car_reference(sample, ell)
         guards = ["reference_" + ref.guard] if ref.guard else []
         x, y, theta, phi = state
         phi_c, limited = clamp_steering(phi, STEERING_MARGIN)
         if limited:
             guards.append("steering_singularity")
-        zd1, zd2 = output_point(ref.x, ref.y, ref.theta, ref.phi, l, d)
-        b11, b12, b21, b22 = decoupling_matrix(ref.theta, ref.phi, l, d)
+        zd1, zd2 = output_point(ref.x, ref.y, ref.theta, ref.phi, ell, d)
+        b11, b12, b21, b22 = decoupling_matrix(ref.theta, ref.phi, ell, d)
         dzd1 = b11 * ref.v1 + b12 * ref.v2
         dzd2 = b21 * ref.v1 + b22 * ref.v2
-        z1, z2 = output_point(x, y, theta, phi_c, l, d)
+        z1, z2 = output_point(x, y, theta, phi_c, ell, d)
         r1 = dzd1 + g.k_p1 * (zd1 - z1)                                     # (37)
         r2 = dzd2 + g.k_p2 * (zd2 - z2)
-        a11, a12, a21, a22 = decoupling_matrix(theta, phi_c, l, d)
+        a11, a12, a21, a22 = decoupling_matrix(theta, phi_c, ell, d)
         det = d / math.cos(phi_c)
         v1 = (a22 * r1 - a12 * r2) / det
         v2 = (-a21 * r1 + a11 * r2) / det
