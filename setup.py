@@ -8,8 +8,8 @@ PACKAGE = "car_like_robot"
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=find_packages(include=["car_common", "car_common.*", "car_bag", "car_bag.*", "car_sim", "car_sim.*", "car_control",
-                                    "car_control.*", "car_tools", "car_tools.*"]),
+    packages=find_packages(include=["car_common", "car_common.*", "car_bag", "car_bag.*", "car_sim", "car_sim.*",
+                                    "car_control", "car_control.*", "car_tools", "car_tools.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

@@ -5,10 +5,11 @@ folder's name), splitting to ``<name>_1.mcap``... by size or duration. Each file
 per message type (``pkg/msg/Type``, encoding ``ros2msg``, the full definition text) and one
 channel per topic (encoding ``cdr``, metadata ``offered_qos_profiles`` and ``topic_type_hash``).
 
-Crash safety: messages collect in the chunk in progress, which is written to the file when it holds ``chunk_size`` bytes
-or when ``max_chunk_interval`` seconds have passed since the chunk's first message, whichever is
-first, and the file is flushed then, so the chunk is in the kernel. A SIGKILL therefore loses at most the chunk in progress; ``car bag recover`` rebuilds the
-index, summary and ``metadata.yaml`` from every complete chunk.
+Crash safety: messages collect in the chunk in progress, which is written to the file when it
+holds ``chunk_size`` bytes or when ``max_chunk_interval`` seconds have passed since the chunk's
+first message, whichever is first, and the file is flushed then, so the chunk is in the kernel. A
+SIGKILL therefore loses at most the chunk in progress; ``car bag recover`` rebuilds the index,
+summary and ``metadata.yaml`` from every complete chunk.
 """
 from __future__ import annotations
 

@@ -47,9 +47,11 @@ class Bounds:
 BOUND_SPECS: tuple[Spec, ...] = (
     Spec("max_speed", Bounds.max_speed, "Input guard: largest |v1| (drive velocity) of a command.", "m/s",
          minimum=0.0, exclusive_minimum=True, maximum=1e3),
-    Spec("max_steering_rate", Bounds.max_steering_rate, "Input guard: largest |v2| (steering rate) of a command.", "rad/s",
+    Spec("max_steering_rate", Bounds.max_steering_rate,
+         "Input guard: largest |v2| (steering rate) of a command.", "rad/s",
          minimum=0.0, exclusive_minimum=True, maximum=1e4),
-    Spec("max_steering_angle", Bounds.max_steering_angle, "Input guard: largest |phi| (steering angle) of a state or set-point; "
+    Spec("max_steering_angle", Bounds.max_steering_angle,
+         "Input guard: largest |phi| (steering angle) of a state or set-point; "
          "below pi/2, where tan(phi) in (4) blows up.", "rad",
          minimum=0.0, exclusive_minimum=True, maximum=math.pi / 2, exclusive_maximum=True),
     Spec("workspace", Bounds.workspace, "Input guard: largest |x|, |y| of a state, pose or reference point.", "m",

@@ -43,7 +43,8 @@ def chained_inputs_to_car(u1: float, u2: float, theta: float, phi: float, wheelb
 
 def car_inputs_to_chained(v1: float, v2: float, theta: float, phi: float, wheelbase: float
                           ) -> tuple[float, float]:
-    """Inverse of eq. (9): u1 = cos(theta) v1, u2 = (v2 + 3 sin(theta) sin^2(phi) u1/(l cos^2 theta))/(l cos^3 theta cos^2 phi)."""
+    """Inverse of eq. (9): u1 = cos(theta) v1,
+    u2 = (v2 + 3 sin(theta) sin^2(phi) u1/(l cos^2 theta))/(l cos^3 theta cos^2 phi)."""
     c = math.cos(theta)
     sp = math.sin(phi)
     cp = math.cos(phi)

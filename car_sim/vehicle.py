@@ -63,7 +63,8 @@ class VehicleConfig:
              0 < self.actuators.steering_angle_limit <= INF and (
                  self.actuators.steering_angle_limit < math.pi / 2 or self.actuators.steering_angle_limit == INF),
              "(0, pi/2) rad or inf"),
-            ("steering_rate_limit", self.actuators.steering_rate_limit, self.actuators.steering_rate_limit > 0, "> 0 rad/s or inf"),
+            ("steering_rate_limit", self.actuators.steering_rate_limit, self.actuators.steering_rate_limit > 0,
+             "> 0 rad/s or inf"),
             ("speed_limit", self.actuators.speed_limit, self.actuators.speed_limit > 0, "> 0 m/s or inf"),
             ("steering_time_constant", self.actuators.steering_time_constant,
              0 <= self.actuators.steering_time_constant < INF, "[0, inf) s"),

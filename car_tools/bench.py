@@ -258,8 +258,8 @@ def run(args: argparse.Namespace) -> int:
         pp = med["ping-pong"]
         print(f"  rclpy ping-pong, 2 processes (median):  {pp:8.0f} round trips/s", flush=True)
         if "echo" in med:
-            print(f"  lockstep, simulator + echo controller:  {med['echo']:8.0f} steps/s   ratio {med['echo'] / pp:.2f} "
-                  f"(goal >= 0.6)", flush=True)
+            print(f"  lockstep, simulator + echo controller:  {med['echo']:8.0f} steps/s   "
+                  f"ratio {med['echo'] / pp:.2f} (goal >= 0.6)", flush=True)
         if "full" in med:
             print(f"  lockstep full loop ({args.scenario}, 1 kHz; simulator, planner, controller): "
                   f"{med['full']:8.0f} steps/s, real-time factor {med['full'] * 0.001:.2f}, "

@@ -70,7 +70,8 @@ class ProcessGroup:
         if self.log_dir is not None:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             log = open(self.log_dir / f"{name}.log", "wb")
-        proc = subprocess.Popen(placed_command(cmd, self.placement.get(name)), env=self.env, stdout=log or subprocess.DEVNULL,
+        proc = subprocess.Popen(placed_command(cmd, self.placement.get(name)), env=self.env,
+                                stdout=log or subprocess.DEVNULL,
                                 stderr=subprocess.STDOUT if log else subprocess.DEVNULL,
                                 stdin=subprocess.DEVNULL, start_new_session=True)
         self.procs.append((name, proc, log))

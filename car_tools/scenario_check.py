@@ -193,7 +193,8 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
         for i, part in enumerate(parts[:-1]):
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
-                raise ValueError(f"--set {_plain(key)}: {_plain('.'.join(parts[:i + 1]))} is not a mapping in the scenario")
+                raise ValueError(f"--set {_plain(key)}: {_plain('.'.join(parts[:i + 1]))} "
+                                 f"is not a mapping in the scenario")
         node[parts[-1]] = value
         if parts[0] in ALTERNATIVE_STARTS and len(parts) == 1:
             # The two ways to give the start are alternatives: setting one replaces the other.

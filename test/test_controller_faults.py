@@ -190,9 +190,11 @@ def test_late_controller_tracks_the_reference_at_the_current_sim_time(processes,
     assert within_bounds(late), max(late, key=lambda c: abs(c[2]))   # those this client saw (it may join late)
     d = loop.diag["controller"]
     print(f"\nlate join at sim t={late_ns * 1e-9:.3f} s: first command v1={fresh.drive_velocity:.6g} m/s "
-          f"v2={fresh.steering_rate:.6g} rad/s (the law asked {law.command(late_ns * 1e-9, (x, y, theta, phi), reference).drive_velocity:.3g} m/s); "
+          f"v2={fresh.steering_rate:.6g} rad/s (the law asked "
+          f"{law.command(late_ns * 1e-9, (x, y, theta, phi), reference).drive_velocity:.3g} m/s); "
           f"saturated commands {d.get('saturated_commands')} ({d.get('saturated_speed_bound', '0')} speed, "
-          f"{d.get('saturated_steering_rate_bound', '0')} steering rate); max |v1| {max(abs(c[2]) for c in late):.3g} m/s "
+          f"{d.get('saturated_steering_rate_bound', '0')} steering rate); "
+          f"max |v1| {max(abs(c[2]) for c in late):.3g} m/s "
           f"max |v2| {max(abs(c[3]) for c in late):.3g} rad/s seen")
 
 

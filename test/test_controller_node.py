@@ -300,7 +300,8 @@ class TestSharedController:
         rig.goal_pub.publish(goal_to_msg(Goal(2.0, 0.0, 0.25)))
         result = set_parameter(client, "strategy", "nope")
         assert not result.successful
-        assert "unknown strategy 'nope'" in result.reason and "test_counter" in result.reason and "test_goal" in result.reason
+        assert ("unknown strategy 'nope'" in result.reason and "test_counter" in result.reason
+                and "test_goal" in result.reason)
         result = set_parameter(client, "test_goal.k", -1.0)
         assert not result.successful and "test_goal.k" in result.reason and "> 0" in result.reason, result.reason
         result = set_parameter(client, "mode", "realtime")
@@ -376,7 +377,8 @@ def test_every_strategy_params_file_loads(client, processes):
     for f in files:
         args += ["--params-file", str(f)]
     processes.start_node("controller", args)
-    names = ["strategy"] + [f"{n}.{f.name}" for n in BUILTIN_STRATEGIES for f in dataclasses.fields(strategy_class(n).Gains)]
+    names = ["strategy"] + [f"{n}.{f.name}" for n in BUILTIN_STRATEGIES
+                            for f in dataclasses.fields(strategy_class(n).Gains)]
     values = get_parameters(client, names)
     assert values["strategy"] == files[-1].stem   # the last file's strategy wins; every gain loaded
     for n in BUILTIN_STRATEGIES:

@@ -78,7 +78,8 @@ def test_heading_error_is_wrapped():
     t = np.array([0.0, 1.0])
     ref = {k: np.zeros(2) for k in ("x", "y", "theta", "phi", "v1", "v2")}
     ref["theta"] = np.array([math.pi - 0.1, 2 * math.pi])
-    arrays = _arrays(t, np.zeros(2), np.zeros(2), np.array([-math.pi + 0.1, 0.0]), np.zeros(2), np.zeros(2), np.zeros(2))
+    arrays = _arrays(t, np.zeros(2), np.zeros(2), np.array([-math.pi + 0.1, 0.0]),
+                     np.zeros(2), np.zeros(2), np.zeros(2))
     err = M.tracking_errors(arrays, ref)
     np.testing.assert_allclose(err["theta"], [-0.2, 0.0], atol=1e-12)
 

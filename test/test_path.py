@@ -1,4 +1,5 @@
-"""Path coordinates (14), their chained form (15), and sampled paths (car_control.reference.path, car_control.reference.path_coordinates)."""
+"""Path coordinates (14), their chained form (15), and sampled paths (car_control.reference.path,
+car_control.reference.path_coordinates)."""
 from __future__ import annotations
 
 import math

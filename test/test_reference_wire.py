@@ -107,7 +107,8 @@ def _bad_trajectory_msgs():
     yield "zero quaternion", m, "zero quaternion at point 1"
 
 
-@pytest.mark.parametrize("label,msg,expected", list(_bad_trajectory_msgs()), ids=lambda v: v if isinstance(v, str) else "")
+@pytest.mark.parametrize("label,msg,expected", list(_bad_trajectory_msgs()),
+                         ids=lambda v: v if isinstance(v, str) else "")
 def test_malformed_trajectory_refused_with_reason(label, msg, expected):
     value, reason = wire.msg_to_trajectory(msg)
     assert value is None
@@ -195,7 +196,8 @@ def test_a_big_serialized_trajectory_is_read_without_a_python_object_per_point()
     assert reason == "" and len(back) == 100_001
     for t in (0.0, 12.3456, 99.9985):
         a, b = traj.sample(t), back.sample(t)
-        assert (a.x, a.y, a.dx, a.dy, a.ddx, a.ddy, a.dddx, a.dddy) == (b.x, b.y, b.dx, b.dy, b.ddx, b.ddy, b.dddx, b.dddy)
+        assert ((a.x, a.y, a.dx, a.dy, a.ddx, a.ddy, a.dddx, a.dddy)
+                == (b.x, b.y, b.dx, b.dy, b.ddx, b.ddy, b.dddx, b.dddy))
 
 
 # --------------------------------------------------------------------------- reference spec
@@ -216,7 +218,8 @@ def test_spec_rebuilds_the_headless_trajectory_bit_for_bit():
     # Same timing, another curve (re-parameterised planner): not the head of the spec in use.
     bigger = build_reference("trajectory", "sinusoid", {"amplitude": 0.7, "angular_frequency": 2.0}, 0.25,
                              "backward", wheelbase=1.0, sample_period=0.001, duration=600.0)
-    moved, _ = wire.msg_to_trajectory(serialize_message(wire.trajectory_to_msg(bigger.window(0, ref_spec.HEAD_SAMPLES))))
+    moved, _ = wire.msg_to_trajectory(
+        serialize_message(wire.trajectory_to_msg(bigger.window(0, ref_spec.HEAD_SAMPLES))))
     assert not ref_spec.is_head_of(moved, back)
 
 

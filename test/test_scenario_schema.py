@@ -205,7 +205,8 @@ _leaf_values = st.one_of(st.none(), st.booleans(), st.integers(-10 ** 12, 10 ** 
                          st.lists(st.floats(-1e3, 1e3), max_size=5))
 _values = st.recursive(_leaf_values, lambda inner: st.one_of(
     st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=4)), max_leaves=12)
-_known_keys = st.sampled_from(sorted(getattr(S, "SCHEMA", {})) + ["strategy.gains.k_a", "reference.params.size", "durration"])
+_known_keys = st.sampled_from(sorted(getattr(S, "SCHEMA", {}))
+                              + ["strategy.gains.k_a", "reference.params.size", "durration"])
 
 
 def _assert_one_line_value_error(fn) -> None:

@@ -305,7 +305,8 @@ def parse_drive_fields(names: Sequence[str], velocity: Sequence[float], position
 
 def state_from_fields(x: float, y: float, qx: float, qy: float, qz: float, qw: float,
                       joint_names: Sequence[str], joint_positions: Sequence[float]) -> tuple[State | None, str]:
-    """The measured state ``(x, y, theta, phi)`` from the fields of a matching odom/joint_states pair (as the CDR decoders read them)."""
+    """The measured state ``(x, y, theta, phi)`` from the fields of a matching odom/joint_states pair
+    (as the CDR decoders read them)."""
     if not all(math.isfinite(v) for v in (x, y, qx, qy, qz, qw)):
         return None, "non-finite odometry"
     if qx == qy == qz == qw == 0.0:

@@ -129,7 +129,8 @@ class ControllerNode(Node):
         # (trajectory_wire.trajectory_arrays_from_cdr), not deserialized into Python point objects.
         self.create_subscription(String, SPEC_TOPIC, self._on_spec, LATCHED)
         for kind, wire in REFERENCE_WIRE.items():
-            self.create_subscription(wire.message_type, wire.topic, lambda msg, kind=kind: self._on_reference(kind, msg),
+            self.create_subscription(wire.message_type, wire.topic,
+                                     lambda msg, kind=kind: self._on_reference(kind, msg),
                                      LATCHED, raw=wire.raw)
         self.create_subscription(PoseWithCovarianceStamped, INITIAL_POSE, self._on_initial_pose, 10)
         self.parameters = ParameterUpdates(self, specs, self.values, self._check_parameters,

@@ -165,8 +165,9 @@ def path_points(shape: Any, duration: float, sample_period: float = PATH_SAMPLE_
 def path_from_points(xs: Sequence[float], ys: Sequence[float]) -> Any:
     """The path a strategy follows through points ``(x, y)`` (m) in travel order: a
     :class:`car_control.reference.path.SampledPath`, or a
-    :class:`car_control.reference.path.PathSequence` when the points reverse direction (cusp). The controller node rebuilds a received ``nav_msgs/Path`` with
-    this very call, so the headless and ROS runs follow the same path object."""
+    :class:`car_control.reference.path.PathSequence` when the points reverse direction (cusp).
+    The controller node rebuilds a received ``nav_msgs/Path`` with this very call, so the headless
+    and ROS runs follow the same path object."""
     from car_control.reference.path import PathSequence, SampledPath, find_cusps
 
     if len(xs) < 3:

@@ -90,7 +90,8 @@ def _state_and_inputs(dx: float, dy: float, ddx: float, ddy: float, dddx: float,
     theta = math.atan2(dy / v, dx / v)                           # (22)
     v3 = v * v * v
     phi = math.atan(wheelbase * n / v3)                          # (23)
-    v2 = wheelbase * v * (dn * v * v - 3.0 * n * (dx * ddx + dy * ddy)) / (v3 * v3 + wheelbase * wheelbase * n * n)  # (24)
+    v2 = (wheelbase * v * (dn * v * v - 3.0 * n * (dx * ddx + dy * ddy))
+          / (v3 * v3 + wheelbase * wheelbase * n * n))           # (24)
     return theta, phi, v, v2
 
 

@@ -201,7 +201,8 @@ class SampledPath:
         th0, th1 = self.theta[i], self.theta[i + 1]
         x = h00 * self.x[i] + h10 * h * math.cos(th0) + h01 * self.x[i + 1] + h11 * h * math.cos(th1)
         y = h00 * self.y[i] + h10 * h * math.sin(th0) + h01 * self.y[i + 1] + h11 * h * math.sin(th1)
-        c0, c1, dc0, dc1, ddc0, ddc1 = self.c[i], self.c[i + 1], self.dc[i], self.dc[i + 1], self.ddc[i], self.ddc[i + 1]
+        c0, c1, dc0, dc1, ddc0, ddc1 = (self.c[i], self.c[i + 1], self.dc[i], self.dc[i + 1],
+                                        self.ddc[i], self.ddc[i + 1])
         theta = h00 * th0 + h10 * h * c0 + h01 * th1 + h11 * h * c1
         c = h00 * c0 + h10 * h * dc0 + h01 * c1 + h11 * h * dc1
         dc = h00 * dc0 + h10 * h * ddc0 + h01 * dc1 + h11 * h * ddc1

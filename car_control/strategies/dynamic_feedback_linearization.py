@@ -13,7 +13,8 @@ derivative of the reference, same gains on both channels; chapter: 15, 75, 125, 
 - ``car`` (51)-(52), on the car model directly: ``v1 = xi1``,
   ``v2 = -3 xi2 cos^2(phi) tan(phi)/xi1 - l r1 cos^2(phi) sin(theta)/xi1^2 + l r2 cos^2(phi) cos(theta)/xi1^2``,
   ``xi1' = xi2``, ``xi2' = xi1^3 tan^2(phi)/l^2 + r1 cos(theta) + r2 sin(theta)``, with
-  ``z' = xi1 (cos, sin)``, ``z'' = (-xi1^2 tan(phi) sin(theta)/l + xi2 cos(theta), xi1^2 tan(phi) cos(theta)/l + xi2 sin(theta))``.
+  ``z' = xi1 (cos, sin)``,
+  ``z'' = (-xi1^2 tan(phi) sin(theta)/l + xi2 cos(theta), xi1^2 tan(phi) cos(theta)/l + xi2 sin(theta))``.
   No chained-form singularity (works at any heading, forward or backward).
 
 Compensator (xi1, xi2): on the first call it is initialised (``xi_init``): ``reference`` takes the

@@ -31,13 +31,15 @@ from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
 @dataclass(frozen=True)
 class InputScalingGains:
-    path_speed: float = gain(1.0, "u1: desired speed of the projection along the path, m/s (negative: backwards along it)")
+    path_speed: float = gain(1.0,
+                             "u1: desired speed of the projection along the path, m/s (negative: backwards along it)")
     k1: float = gain(1.0, "gain on chi2 = d, 1/m^2 (alpha^3 with alpha = 1)", minimum=0.0, exclusive_minimum=True)
     k2: float = gain(3.0, "gain on chi3 = (1 - d c) tan(theta_p), 1/m (3 alpha^2)", minimum=0.0, exclusive_minimum=True)
     k3: float = gain(3.0, "gain on chi4 = x2, 1/m (3 alpha)", minimum=0.0, exclusive_minimum=True)
     min_margin: float = gain(1e-3, "smallest |1 - d c| and |cos theta_p| in the transformation (guard)",
                              minimum=0.0, maximum=0.5, exclusive_minimum=True)
-    reorient_margin: float = gain(0.05, "below this |cos theta_p| the chained form is not trusted", minimum=0.0, maximum=0.9)
+    reorient_margin: float = gain(0.05, "below this |cos theta_p| the chained form is not trusted",
+                                  minimum=0.0, maximum=0.9)
     steering_recovery_gain: float = gain(2.0, "phi' = -gain phi while not trusting the chained form, 1/s", minimum=0.0)
 
 

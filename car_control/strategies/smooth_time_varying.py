@@ -26,7 +26,8 @@ Option ``task``:
 Singularities: the chained form (8) needs |theta| < pi/2 in the goal frame. When |cos theta| is
 below ``cos_margin`` the cosine is clamped to +-cos_margin (guard ``chained_singularity``). For
 |theta| > pi/2 the chart around theta = pi is used (x3 = tan theta vanishes there too): the car then
-parks facing backwards. In path mode 1 - d c and cos(theta_p) are clamped (see :mod:`car_control.reference.path_coordinates`).
+parks facing backwards. In path mode 1 - d c and cos(theta_p) are clamped (see
+:mod:`car_control.reference.path_coordinates`).
 """
 from __future__ import annotations
 
@@ -81,10 +82,12 @@ class SmoothTimeVaryingGains:
     beta: tuple = gain((1.0, 2.0, 3.0), "beta_j of eta2 / eta3, rad/s (distinct)", length=3, nonzero=True)
     b: tuple = gain((1.0, 1.0, 1.0), "b_j of eta3 (72)", length=3, nonzero=True)
     k_eta: float = gain(20.0, "amplitude of eta4, m/s", minimum=0.0, exclusive_minimum=True)
-    epsilon: float = gain(1e-3, "eta4 switches off when z2^2 + z3^2 + z4^2 < epsilon", minimum=0.0, exclusive_minimum=True)
+    epsilon: float = gain(1e-3, "eta4 switches off when z2^2 + z3^2 + z4^2 < epsilon",
+                          minimum=0.0, exclusive_minimum=True)
     path_speed: float = gain(1.0, "path task: mean of u1 = ds/dt, m/s")
     path_speed_amplitude: float = gain(0.0, "path task: amplitude of the sinusoidal part of u1, m/s", minimum=0.0)
-    path_speed_frequency: float = gain(1.0, "path task: angular frequency of the sinusoidal part of u1, rad/s", minimum=0.0)
+    path_speed_frequency: float = gain(1.0, "path task: angular frequency of the sinusoidal part of u1, rad/s",
+                                       minimum=0.0)
     cos_margin: float = gain(0.05, "smallest |cos theta| (goal frame) / |cos theta_p|, |1 - d c| used (guard)",
                              minimum=0.0, maximum=0.5, exclusive_minimum=True)
 
