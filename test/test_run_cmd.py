@@ -150,9 +150,11 @@ def test_a_second_simulator_on_the_domain_is_refused_before_the_run_starts(tmp_p
     assert ros_client.spin_until(lambda: "simulator" in names(), timeout=60), "the simulator did not start"
     out_dir = tmp_path / "run"
     # A fresh process, as a user starts it (a second rclpy context in one process discovers the
-    # graph more slowly, up to the 3 s DDS announcement period).
+    # graph more slowly, up to the 3 s DDS announcement period). This checks the refusal, not how
+    # fast DDS discovers: a loaded machine may take longer than the default 3 s listen, so 15 s.
     proc = subprocess.run([sys.executable, "-m", "car_tools.cli", "run", "fig05_approxlin_sinusoid", "--set",
-                           "duration=1", "--out", str(out_dir), "--quiet", "--no-figures", "--timeout", "60"],
+                           "duration=1", "--out", str(out_dir), "--quiet", "--no-figures", "--timeout", "60",
+                           "--domain-check", "15"],
                           env=ros_env, capture_output=True, text=True, timeout=120)
     err = proc.stderr
     assert proc.returncode == 2, err
