@@ -117,6 +117,10 @@ class Strategy(ABC):
     name: ClassVar[str] = ""
     Gains: ClassVar[type] = NoGains
     _reference_kind: ClassVar[ReferenceKind] = ReferenceKind.TRAJECTORY
+    #: The point of the car the law steers onto its reference: "rear_axle" (the midpoint of the rear
+    #: axle, the state's (x, y)) or "front_axle" (x + l cos(theta), y + l sin(theta)). Metrics and
+    #: ``car compare`` measure the tracking error at this point.
+    steered_point: ClassVar[str] = "rear_axle"
 
     def __init__(self, wheelbase: float, gains: Mapping[str, Any] | None = None):
         if not (math.isfinite(wheelbase) and wheelbase > 0):
