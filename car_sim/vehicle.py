@@ -12,8 +12,10 @@ from dataclasses import dataclass, field, replace
 
 from car_common.bounds import DEFAULT_BOUNDS, STEERING_ANGLE_BOUND, WORKSPACE_BOUND, Bounds, state_problem
 from car_common.types import STOP, DriveCommand, Measurement, State
+from car_sim.actuators import backlash_follow, dead_zone, understeer_wheelbase
 from car_sim.integrate import integrate, rk4_step
 from car_sim.models import get_model
+from car_sim.sensing import quantise
 
 INF = math.inf
 #: The model's own singularity: tan(phi) is unbounded at phi = +-pi/2 (eq. 4). Even the ideal car
@@ -30,16 +32,28 @@ class ActuatorOptions:
     speed_limit: float = INF            # |v1| bound, m/s
     steering_time_constant: float = 0.0  # first-order steering lag, s (0: ideal)
     command_delay: float = 0.0          # transport delay of drive commands, s
+    steering_backlash: float = 0.0      # play band width b between actuator and wheel, rad (a reversal loses b)
+    steering_dead_zone: float = 0.0     # steering-rate commands |v2| below this do nothing, rad/s
+    drive_dead_zone: float = 0.0        # drive commands |v1| below this do nothing, m/s
+    understeer_gradient: float = 0.0    # K_us: curvature tan(phi) / (l + K_us v1^2 / g), rad (per g)
 
 
 @dataclass(frozen=True)
 class NoiseOptions:
-    """Seeded Gaussian odometry noise; defaults are noise-free."""
+    """Sensing non-idealities: seeded Gaussian odometry noise, a constant bias on each measured
+    state and quantisation; defaults are exact. A reading is quantise(true + bias + noise)."""
 
     position_std: float = 0.0  # m
     heading_std: float = 0.0   # rad
     steering_std: float = 0.0  # rad
     seed: int = 0
+    x_bias: float = 0.0        # constant offset of the measured x, m
+    y_bias: float = 0.0        # constant offset of the measured y, m
+    heading_bias: float = 0.0  # constant offset of the measured theta, rad
+    steering_bias: float = 0.0  # constant offset of the measured phi, rad
+    position_resolution: float = 0.0  # quantisation step of measured x and y, m (0: none)
+    heading_resolution: float = 0.0   # quantisation step of measured theta, rad (0: none)
+    steering_resolution: float = 0.0  # quantisation step of measured phi, rad (0: none)
 
 
 @dataclass(frozen=True)
@@ -73,15 +87,39 @@ class VehicleConfig:
             ("heading_std", self.noise.heading_std, 0 <= self.noise.heading_std < INF, "[0, inf) rad"),
             ("steering_std", self.noise.steering_std, 0 <= self.noise.steering_std < INF, "[0, inf) rad"),
         ]
+        a, n = self.actuators, self.noise
+        for name, value, unit in (("steering_backlash", a.steering_backlash, "rad"),
+                                  ("steering_dead_zone", a.steering_dead_zone, "rad/s"),
+                                  ("drive_dead_zone", a.drive_dead_zone, "m/s"),
+                                  ("understeer_gradient", a.understeer_gradient, "rad"),
+                                  ("position_resolution", n.position_resolution, "m"),
+                                  ("heading_resolution", n.heading_resolution, "rad"),
+                                  ("steering_resolution", n.steering_resolution, "rad")):
+            checks.append((name, value, 0 <= value < INF, f"[0, inf) {unit}"))
+        for name, value, unit in (("x_bias", n.x_bias, "m"), ("y_bias", n.y_bias, "m"),
+                                  ("heading_bias", n.heading_bias, "rad"), ("steering_bias", n.steering_bias, "rad")):
+            checks.append((name, value, math.isfinite(value), f"finite {unit}"))
         for name, value, ok, valid in checks:
             if not ok:
                 raise ValueError(f"{name} must be {valid}, got {value!r}")
         get_model(self.model)
 
 
+#: A small car-like robot (wheelbase 0.3-1 m, hobby-grade steering servo, wheel odometry or a
+#: motion-capture pose): steering limited to 0.6 rad (34 deg) at 1.5 rad/s with a 50 ms servo lag
+#: and 5 mrad (0.3 deg) of gear play, v2 below 0.01 rad/s and v1 below 0.01 m/s lost in the
+#: dead zones, 2 m/s top speed, 20 ms command latency, understeer gradient 0.05 rad/g (3 deg/g,
+#: a passenger car's 2-4 deg/g, Gillespie 1992 ch. 6; at 1 m/s it adds 5 mm to l).
 REALISTIC_ACTUATORS = ActuatorOptions(steering_angle_limit=0.6, steering_rate_limit=1.5, speed_limit=2.0,
-                                      steering_time_constant=0.05, command_delay=0.02)
-REALISTIC_NOISE = NoiseOptions(position_std=0.005, heading_std=0.002, steering_std=0.002, seed=1)
+                                      steering_time_constant=0.05, command_delay=0.02,
+                                      steering_backlash=0.005, steering_dead_zone=0.01, drive_dead_zone=0.01,
+                                      understeer_gradient=0.05)
+#: Odometry noise 5 mm / 2 mrad / 2 mrad, biases 5 mm in x, -5 mm in y, 2 mrad in heading (a
+#: misaligned IMU) and 2 mrad in steering (servo trim), readings quantised to 1 mm and 1 mrad
+#: (a 12-bit steering encoder over 2 pi resolves 1.5 mrad).
+REALISTIC_NOISE = NoiseOptions(position_std=0.005, heading_std=0.002, steering_std=0.002, seed=1,
+                               x_bias=0.005, y_bias=-0.005, heading_bias=0.002, steering_bias=0.002,
+                               position_resolution=0.001, heading_resolution=0.001, steering_resolution=0.001)
 
 
 def realistic(config: VehicleConfig) -> VehicleConfig:
@@ -140,6 +178,7 @@ class Vehicle:
     def reset(self, state: State) -> None:
         self.state: State = tuple(float(v) for v in state)  # type: ignore[assignment]
         self.steering_setpoint = self.state[3]  # integrated steering command (lag model), rad
+        self.actuator_angle = self.state[3]  # steering actuator angle (differs from phi by the backlash), rad
         self.rear_wheel_angle = 0.0
         self.applied = STOP
         self.applied_steering_rate = 0.0
@@ -178,9 +217,16 @@ class Vehicle:
         act = self.config.actuators
         command = self._delayed(command, period)
         v1 = max(-act.speed_limit, min(act.speed_limit, command.drive_velocity))
-        wheelbase = self.config.wheelbase
+        if act.drive_dead_zone > 0:
+            v1 = dead_zone(v1, act.drive_dead_zone)
+        if act.steering_dead_zone > 0 and command.steering_angle is None:
+            command = DriveCommand(command.drive_velocity, dead_zone(command.steering_rate, act.steering_dead_zone))
+        wheelbase = understeer_wheelbase(self.config.wheelbase, v1, act.understeer_gradient)
         lagged = act.steering_time_constant > 0
-        if not lagged:
+        if act.steering_backlash > 0:
+            v2 = self._backlash_rate(command, v1, period)
+            q = integrate(self._f, self.state, v1, v2, wheelbase, period, self.config.substeps)
+        elif not lagged:
             v2 = self._steering_rate(command, self.state[3], period)
             v2 = self._respect_angle_limit(self.state[3], v2)
             q = integrate(self._f, self.state, v1, v2, wheelbase, period, self.config.substeps)
@@ -221,6 +267,24 @@ class Vehicle:
         self.state = q
         return q
 
+    def _backlash_rate(self, command: DriveCommand, v1: float, period: float) -> float:
+        """Move the actuator through the chain (rate limit, lag, angle limit) and return the wheel
+        rate (rad/s, held over ``period``) that takes phi to where the backlash leaves it."""
+        a = self.actuator_angle
+        if self.config.actuators.steering_time_constant > 0:
+            h = period / self.config.substeps
+            sub = command if command.steering_angle is not None else DriveCommand(v1, command.steering_rate)
+            for _ in range(self.config.substeps):
+                a += self._respect_angle_limit(a, self._steering_rate(sub, a, h)) * h
+        else:
+            a += self._respect_angle_limit(a, self._steering_rate(command, a, period)) * period
+        lim = self._angle_limit
+        a = max(-lim, min(lim, a))
+        self.actuator_angle = a
+        phi = self.state[3]
+        wheel = max(-lim, min(lim, backlash_follow(phi, a, self.config.actuators.steering_backlash)))
+        return (wheel - phi) / period
+
     def _respect_angle_limit(self, phi: float, rate: float) -> float:
         lim = self._angle_limit
         if (phi >= lim and rate > 0) or (phi <= -lim and rate < 0):
@@ -229,9 +293,11 @@ class Vehicle:
 
     # -- sensing ----------------------------------------------------------------------------
     def measure(self) -> Measurement:
-        """The sensed state: pose and steering with the configured seeded Gaussian noise."""
+        """The sensed state: quantise(true + bias + seeded Gaussian noise) for x, y, theta, phi."""
         x, y, th, ph = self.state
         n = self.config.noise
+        if n.x_bias or n.y_bias or n.heading_bias or n.steering_bias:  # (never turns an exact -0.0 into 0.0)
+            x, y, th, ph = x + n.x_bias, y + n.y_bias, th + n.heading_bias, ph + n.steering_bias
         if n.position_std > 0:
             x += self._rng.gauss(0.0, n.position_std)
             y += self._rng.gauss(0.0, n.position_std)
@@ -239,9 +305,12 @@ class Vehicle:
             th += self._rng.gauss(0.0, n.heading_std)
         if n.steering_std > 0:
             ph += self._rng.gauss(0.0, n.steering_std)
+        x, y = quantise(x, n.position_resolution), quantise(y, n.position_resolution)
+        th, ph = quantise(th, n.heading_resolution), quantise(ph, n.steering_resolution)
         v1 = self.applied.drive_velocity
+        wheelbase = understeer_wheelbase(self.config.wheelbase, v1, self.config.actuators.understeer_gradient)
         if self.config.model == "front_drive":
-            yaw_rate = math.sin(self.state[3]) / self.config.wheelbase * v1
+            yaw_rate = math.sin(self.state[3]) / wheelbase * v1
         else:
-            yaw_rate = math.tan(self.state[3]) / self.config.wheelbase * v1
+            yaw_rate = math.tan(self.state[3]) / wheelbase * v1
         return Measurement(x, y, th, ph, v1, self.applied_steering_rate, yaw_rate, self.rear_wheel_angle)

@@ -25,6 +25,7 @@ from car_control.command_policy import CommandPolicy
 from car_control.reference.kinds import ReferenceKind, build_reference_from_spec
 from car_control.strategies import make_strategy
 from car_sim.vehicle import Vehicle
+from car_tools.scenario import controller_wheelbase
 
 
 @dataclass
@@ -67,7 +68,7 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
     If ``diagnostics`` is a list, ``(t, strategy diagnostics)`` is appended to it every
     :data:`DIAGNOSTICS_PERIOD` s of sim time.
     """
-    wheelbase = scenario.vehicle.wheelbase
+    wheelbase = controller_wheelbase(scenario)  # what the controller and planner believe (the car's by default)
     vehicle = Vehicle(scenario.vehicle, scenario.initial_state)
     strategy = make_strategy(scenario.strategy.name, wheelbase, scenario.strategy.gains)
     if reference is None:
@@ -140,7 +141,7 @@ def run_headless(scenario: Any, out_dir: Path | None, figures: bool = True, prog
     from car_tools.report import analyse, write_run_outputs
 
     t0 = time.perf_counter()
-    wheelbase = scenario.vehicle.wheelbase
+    wheelbase = controller_wheelbase(scenario)  # the planner's l (the car's by default)
     reference = build_reference_from_spec(scenario.reference, wheelbase, scenario.control_period, scenario.duration)
     sampled: list[tuple[float, dict[str, Any]]] = []
     arrays, guards, diagnostics, loop_seconds = simulate(scenario, reference, progress, sampled)

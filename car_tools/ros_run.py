@@ -29,7 +29,7 @@ from car_tools.placement import describe as describe_placement
 from car_tools.placement import plan as plan_placement
 from car_tools.processes import ProcessGroup, ros_environment
 from car_tools.ros_graph import DISCOVERY_S, GRAPH_CHECK_S, other_simulator, refusal, second_simulator
-from car_tools.scenario import Scenario
+from car_tools.scenario import Scenario, controller_wheelbase
 
 #: What the recorder keeps: the world's and the decisions' topics, and every reference topic of the
 #: table of kinds (what the planner publishes for each kind, car_control.nodes.reference_wire).
@@ -68,6 +68,11 @@ def simulator_args(s: Scenario, subscribers: int, mode: str) -> list[str]:
     args += _p("steering_time_constant", float(a.steering_time_constant)) + _p("command_delay", float(a.command_delay))
     args += _p("position_noise_std", float(n.position_std)) + _p("heading_noise_std", float(n.heading_std))
     args += _p("steering_noise_std", float(n.steering_std)) + _p("noise_seed", int(n.seed))
+    for name in ("steering_backlash", "steering_dead_zone", "drive_dead_zone", "understeer_gradient"):
+        args += _p(name, float(getattr(a, name)))
+    for name in ("x_bias", "y_bias", "heading_bias", "steering_bias", "position_resolution", "heading_resolution",
+                 "steering_resolution"):
+        args += _p(name, float(getattr(n, name)))
     return args
 
 
@@ -78,7 +83,7 @@ def planner_args(s: Scenario) -> list[str]:
     r = s.reference
     return planner_arguments(reference_kind=r.kind, curve=r.curve, curve_params=dict(r.params),
                              start_time=float(r.start_time), duration=s.duration, sample_period=s.control_period,
-                             direction=r.direction, goal=list(r.goal), wheelbase=s.vehicle.wheelbase)
+                             direction=r.direction, goal=list(r.goal), wheelbase=controller_wheelbase(s))
 
 
 def controller_args(s: Scenario, mode: str, reference_timeout: float = RUN_REFERENCE_TIMEOUT_S) -> list[str]:
@@ -87,7 +92,7 @@ def controller_args(s: Scenario, mode: str, reference_timeout: float = RUN_REFER
     (the headless runner's policy uses the same value)."""
     from car_control.nodes.controller_params import controller_arguments
 
-    return controller_arguments(s.strategy.name, dict(s.strategy.gains), wheelbase=s.vehicle.wheelbase, mode=mode,
+    return controller_arguments(s.strategy.name, dict(s.strategy.gains), wheelbase=controller_wheelbase(s), mode=mode,
                                 control_period=s.control_period, reference_timeout=reference_timeout)
 
 

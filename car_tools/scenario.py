@@ -96,6 +96,12 @@ class ReferenceSpec:
 class StrategySpec:
     name: str
     gains: Mapping[str, Any] = field(default_factory=dict)
+    wheelbase: float | None = None  # the controller's (and planner's) l, m; None: the vehicle's
+
+
+def controller_wheelbase(s: "Scenario") -> float:
+    """The wheelbase the controller and planner believe, m: ``strategy.wheelbase`` or the car's."""
+    return s.vehicle.wheelbase if s.strategy.wheelbase is None else s.strategy.wheelbase
 
 
 @dataclass(frozen=True)
@@ -126,10 +132,8 @@ def _vehicle(v: Mapping[str, Any]) -> VehicleConfig:
                            substeps=v["substeps"])
     if v["profile"] == "realistic":
         config = realistic(config)
-    noise_names = {"position_std": "position_std", "heading_std": "heading_std", "steering_std": "steering_std",
-                   "seed": "seed"}
     actuators = replace(config.actuators, **v["actuators"])
-    noise = replace(config.noise, **{noise_names[k]: x for k, x in v["noise"].items()})
+    noise = replace(config.noise, **v["noise"])
     config = replace(config, actuators=actuators, noise=noise)
     config.validate()
     return config
@@ -153,7 +157,7 @@ def parse_scenario(data: Any, default_name: str = "scenario") -> Scenario:
                               params=dict(ref.get("params", {})), start_time=ref.get("start_time", 0.0),
                               direction=ref.get("direction", "forward"), goal=ref.get("goal", (0.0, 0.0, 0.0)))
     strat = clean["strategy"]
-    strategy = StrategySpec(name=strat["name"], gains=dict(strat["gains"]))
+    strategy = StrategySpec(name=strat["name"], gains=dict(strat["gains"]), wheelbase=strat.get("wheelbase"))
     _check_within_bounds(initial, "initial_chained" in clean, reference, vehicle.wheelbase, clean)
     return Scenario(name=str(name), description=clean["description"], vehicle=vehicle,
                     initial_state=tuple(initial), duration=clean["duration"],

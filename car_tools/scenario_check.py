@@ -129,7 +129,8 @@ def check_scenario_data(data: Any) -> dict[str, Any]:
         raise ValueError(f"scenario: duration / control_period must be 1 to {MAX_STEPS} steps, got "
                          f"{clean['duration']:g} s / {clean['control_period']:g} s = {steps} steps")
     _check_reference(clean["reference"], data["reference"])
-    _check_strategy(clean["strategy"], clean["reference"]["kind"], clean["vehicle"]["wheelbase"])
+    _check_strategy(clean["strategy"], clean["reference"]["kind"],
+                    clean["strategy"].get("wheelbase", clean["vehicle"]["wheelbase"]))
     return clean
 
 

@@ -115,12 +115,32 @@ SCHEMA: dict[str, Key] = {
                                                     check=_in(0, 10)),
     "vehicle.actuators.command_delay": Key("number", "in [0, 10] s", "transport delay of drive commands",
                                            check=_in(0, 10)),
-    "vehicle.noise": Key("mapping", "a mapping", "seeded Gaussian odometry noise (overrides the profile)",
-                         default={}),
+    "vehicle.actuators.steering_backlash": Key("number", "in [0, 0.5] rad", "steering play band width (a reversal "
+                                               "loses it)", check=_in(0, 0.5)),
+    "vehicle.actuators.steering_dead_zone": Key("number", "in [0, 10] rad/s", "|v2| commands below it do nothing",
+                                                check=_in(0, 10)),
+    "vehicle.actuators.drive_dead_zone": Key("number", "in [0, 10] m/s", "|v1| commands below it do nothing",
+                                             check=_in(0, 10)),
+    "vehicle.actuators.understeer_gradient": Key("number", "in [0, 1] rad", "K_us: curvature tan(phi)/(l + K_us "
+                                                 "v1^2/g)", check=_in(0, 1)),
+    "vehicle.noise": Key("mapping", "a mapping", "sensing: seeded Gaussian noise, bias, quantisation (overrides "
+                         "the profile)", default={}),
     "vehicle.noise.position_std": Key("number", "in [0, 10] m", "position noise", check=_in(0, 10)),
     "vehicle.noise.heading_std": Key("number", "in [0, pi] rad", "heading noise", check=_in(0, math.pi)),
     "vehicle.noise.steering_std": Key("number", "in [0, pi] rad", "steering angle noise", check=_in(0, math.pi)),
     "vehicle.noise.seed": Key("integer", "an integer in [0, 2^32)", "noise seed", check=_in(0, 2 ** 32 - 1)),
+    "vehicle.noise.x_bias": Key("number", "in [-10, 10] m", "constant offset of the measured x", check=_in(-10, 10)),
+    "vehicle.noise.y_bias": Key("number", "in [-10, 10] m", "constant offset of the measured y", check=_in(-10, 10)),
+    "vehicle.noise.heading_bias": Key("number", "in [-pi, pi] rad", "constant offset of the measured theta",
+                                      check=_in(-math.pi, math.pi)),
+    "vehicle.noise.steering_bias": Key("number", "in [-0.5, 0.5] rad", "constant offset of the measured phi",
+                                       check=_in(-0.5, 0.5)),
+    "vehicle.noise.position_resolution": Key("number", "in [0, 1] m", "quantisation step of measured x, y",
+                                             check=_in(0, 1)),
+    "vehicle.noise.heading_resolution": Key("number", "in [0, 0.5] rad", "quantisation step of measured theta",
+                                            check=_in(0, 0.5)),
+    "vehicle.noise.steering_resolution": Key("number", "in [0, 0.5] rad", "quantisation step of measured phi",
+                                             check=_in(0, 0.5)),
     "initial_state": Key("vector", f"[x, y, theta, phi]: finite, |x|, |y| <= {_W} m, |phi| <= {_MAX_PHI_RAD:g} rad",
                          "start (required, or initial_chained)", length=4, check=_state_ok),
     "initial_chained": Key("vector", f"[x1, x2, x3, x4]: finite, |x1|, |x4| <= {_W} m",
@@ -147,6 +167,8 @@ SCHEMA: dict[str, Key] = {
     "strategy.name": Key("choice", "a strategy name (car list)", "the control law", default=REQUIRED,
                          choices=_strategies),
     "strategy.gains": Key("gains", "a mapping", "the strategy's gains (car list -v)", default={}),
+    "strategy.wheelbase": Key("number", "in (0, 100] m", "the l the controller and planner believe (default: "
+                              "vehicle.wheelbase)", check=_in(0, 100, True)),
 }
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 from car_common.bounds import bound_specs
-from car_common.parameters import Spec
+from car_common.parameters import FLOAT, Spec
 from car_sim.models import MODELS
 from car_sim.stepper import LOCKSTEP, MODES
 from car_sim.vehicle import REALISTIC_ACTUATORS, REALISTIC_NOISE, ActuatorOptions, NoiseOptions, VehicleConfig
@@ -50,6 +50,28 @@ PARAMETERS = [
          also=(-1.0,)),
     Spec("steering_noise_std", -1.0, "Steering angle noise std (-1: profile default).", "rad", minimum=0.0,
          also=(-1.0,)),
+    Spec("steering_backlash", -1.0, "Steering play band width b: a reversal loses b (-1: profile default, 0: "
+         "none).", "rad", minimum=0.0, maximum=0.5, also=(-1.0,)),
+    Spec("steering_dead_zone", -1.0, "Steering-rate commands |v2| below this do nothing (-1: profile default, 0: "
+         "none).", "rad/s", minimum=0.0, also=(-1.0,)),
+    Spec("drive_dead_zone", -1.0, "Drive commands |v1| below this do nothing (-1: profile default, 0: none).",
+         "m/s", minimum=0.0, also=(-1.0,)),
+    Spec("understeer_gradient", -1.0, "Understeer gradient K_us: curvature tan(phi) / (l + K_us v1^2 / g) "
+         "(-1: profile default, 0: kinematic).", "rad", minimum=0.0, maximum=1.0, also=(-1.0,)),
+    Spec("x_bias", None, "Constant offset of the measured x (unset: profile default).", "m", type=FLOAT,
+         minimum=-10.0, maximum=10.0, optional=True),
+    Spec("y_bias", None, "Constant offset of the measured y (unset: profile default).", "m", type=FLOAT,
+         minimum=-10.0, maximum=10.0, optional=True),
+    Spec("heading_bias", None, "Constant offset of the measured theta (unset: profile default).", "rad",
+         type=FLOAT, minimum=-math.pi, maximum=math.pi, optional=True),
+    Spec("steering_bias", None, "Constant offset of the measured phi (unset: profile default).", "rad",
+         type=FLOAT, minimum=-0.5, maximum=0.5, optional=True),
+    Spec("position_resolution", -1.0, "Quantisation step of measured x, y (-1: profile default, 0: none).", "m",
+         minimum=0.0, maximum=1.0, also=(-1.0,)),
+    Spec("heading_resolution", -1.0, "Quantisation step of measured theta (-1: profile default, 0: none).",
+         "rad", minimum=0.0, maximum=0.5, also=(-1.0,)),
+    Spec("steering_resolution", -1.0, "Quantisation step of measured phi (-1: profile default, 0: none).",
+         "rad", minimum=0.0, maximum=0.5, also=(-1.0,)),
     Spec("noise_seed", 1, "Seed of the odometry noise."),
     Spec("odom_frame", "odom", "Frame of the odometry pose.", nonempty=True),
     Spec("base_frame", "base_link", "Child frame of the odometry.", nonempty=True),
@@ -64,18 +86,29 @@ def vehicle_config(p: dict) -> VehicleConfig:
     base_noise = REALISTIC_NOISE if realistic else NoiseOptions()
 
     def pick(value, default, unset):
-        return default if value == unset else value
+        return default if value is None or value == unset else value
 
     act = ActuatorOptions(
         steering_angle_limit=pick(p["steering_angle_limit"], base_act.steering_angle_limit, 0.0),
         steering_rate_limit=pick(p["steering_rate_limit"], base_act.steering_rate_limit, 0.0),
         speed_limit=pick(p["speed_limit"], base_act.speed_limit, 0.0),
         steering_time_constant=pick(p["steering_time_constant"], base_act.steering_time_constant, -1.0),
-        command_delay=pick(p["command_delay"], base_act.command_delay, -1.0))
+        command_delay=pick(p["command_delay"], base_act.command_delay, -1.0),
+        steering_backlash=pick(p["steering_backlash"], base_act.steering_backlash, -1.0),
+        steering_dead_zone=pick(p["steering_dead_zone"], base_act.steering_dead_zone, -1.0),
+        drive_dead_zone=pick(p["drive_dead_zone"], base_act.drive_dead_zone, -1.0),
+        understeer_gradient=pick(p["understeer_gradient"], base_act.understeer_gradient, -1.0))
     noise = NoiseOptions(
         position_std=pick(p["position_noise_std"], base_noise.position_std, -1.0),
         heading_std=pick(p["heading_noise_std"], base_noise.heading_std, -1.0),
         steering_std=pick(p["steering_noise_std"], base_noise.steering_std, -1.0),
-        seed=p["noise_seed"])
+        seed=p["noise_seed"],
+        x_bias=pick(p["x_bias"], base_noise.x_bias, None),
+        y_bias=pick(p["y_bias"], base_noise.y_bias, None),
+        heading_bias=pick(p["heading_bias"], base_noise.heading_bias, None),
+        steering_bias=pick(p["steering_bias"], base_noise.steering_bias, None),
+        position_resolution=pick(p["position_resolution"], base_noise.position_resolution, -1.0),
+        heading_resolution=pick(p["heading_resolution"], base_noise.heading_resolution, -1.0),
+        steering_resolution=pick(p["steering_resolution"], base_noise.steering_resolution, -1.0))
     return VehicleConfig(wheelbase=p["wheelbase"], model=p["model"], wheel_radius=p["wheel_radius"],
                          substeps=p["substeps"], actuators=act, noise=noise)
