@@ -9,8 +9,15 @@ import yaml
 from car_common.types import DriveCommand
 from car_sim.actuators import GRAVITY, backlash_follow, dead_zone, understeer_wheelbase
 from car_sim.sensing import quantise
-from car_sim.vehicle import (REALISTIC_ACTUATORS, REALISTIC_NOISE, ActuatorOptions, NoiseOptions, Vehicle,
-                             VehicleConfig, realistic)
+from car_sim.vehicle import (
+    REALISTIC_ACTUATORS,
+    REALISTIC_NOISE,
+    ActuatorOptions,
+    NoiseOptions,
+    Vehicle,
+    VehicleConfig,
+    realistic,
+)
 
 
 def drive(vehicle, command, steps, period=0.01):
@@ -89,13 +96,13 @@ def test_understeer_wheelbase_is_the_kinematic_one_at_rest_and_grows_with_v_squa
 @pytest.mark.parametrize("speed", [0.5, 2.0, -1.5])
 def test_understeer_steady_state_radius(speed):
     """Steady-state turn of the linear bicycle model: R = (l + K_us v^2 / g) / tan(phi)."""
-    l, k_us, phi = 0.4, 0.3, 0.35
-    v = Vehicle(VehicleConfig(wheelbase=l, actuators=ActuatorOptions(understeer_gradient=k_us)), (0, 0, 0, phi))
+    wheelbase, k_us, phi = 0.4, 0.3, 0.35
+    v = Vehicle(VehicleConfig(wheelbase=wheelbase, actuators=ActuatorOptions(understeer_gradient=k_us)), (0, 0, 0, phi))
     drive(v, DriveCommand(speed, 0.0), 200)
     x, y, _, _ = v.state
-    radius = (l + k_us * speed ** 2 / GRAVITY) / math.tan(phi)
+    radius = (wheelbase + k_us * speed ** 2 / GRAVITY) / math.tan(phi)
     assert math.hypot(x, y - radius) == pytest.approx(radius, abs=1e-9)
-    assert radius > l / math.tan(phi)  # the understeering car turns wider than the kinematic one
+    assert radius > wheelbase / math.tan(phi)  # the understeering car turns wider than the kinematic one
     assert v.measure().yaw_rate == pytest.approx(speed / radius)
 
 
@@ -245,7 +252,7 @@ def test_controller_wheelbase_defaults_to_the_vehicle_and_reaches_both_runners(m
     assert "wheelbase:=1.0" in simulator_args(s, 3, "lockstep")
     seen = []
     real = headless.make_strategy
-    monkeypatch.setattr(headless, "make_strategy", lambda name, l, gains: seen.append(l) or real(name, l, gains))
+    monkeypatch.setattr(headless, "make_strategy", lambda name, lc, gains: seen.append(lc) or real(name, lc, gains))
     headless.simulate(s)
     assert seen == [0.9]
     with pytest.raises(ValueError, match="strategy.wheelbase"):
