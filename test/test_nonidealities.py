@@ -276,6 +276,7 @@ def test_a_wrong_controller_wheelbase_changes_the_closed_loop_headless():
     wrong, _, _, _ = simulate(scenario(duration=30.0, control_period=0.01, strategy__wheelbase=0.8))
     assert right["phi"][-1] == pytest.approx(math.atan(1.0 / 3.0), abs=2e-3)
     assert max(abs(a - b) for a, b in zip(wrong["phi"], right["phi"])) > 1e-2
+    assert _distance_to_circle(right, 10.0) < 1e-3 < 0.01 < _distance_to_circle(wrong, 10.0)  # l error: an offset
     assert all(math.isfinite(float(v)) for v in wrong["phi"])
 
 
