@@ -63,7 +63,7 @@ PARAMETERS = [
     Spec("y_bias", None, "Constant offset of the measured y (unset: profile default).", "m", type=FLOAT,
          minimum=-10.0, maximum=10.0, optional=True),
     Spec("heading_bias", None, "Constant offset of the measured theta (unset: profile default).", "rad",
-         type=FLOAT, minimum=-math.pi, maximum=math.pi, optional=True),
+         type=FLOAT, minimum=-1.0, maximum=1.0, optional=True),
     Spec("steering_bias", None, "Constant offset of the measured phi (unset: profile default).", "rad",
          type=FLOAT, minimum=-0.5, maximum=0.5, optional=True),
     Spec("position_resolution", -1.0, "Quantisation step of measured x, y (-1: profile default, 0: none).", "m",
