@@ -1,0 +1,140 @@
+"""Pure pursuit (Coulter 1992) on the rear axle: closed forms, steady states, the circle task."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from car_control.reference.kinds import ReferenceKind
+from car_control.reference.path import SampledPath
+from car_control.strategies import make_strategy
+from car_control.strategies.pure_pursuit import carrot_curvature, regulated_speed
+from car_tools.headless import simulate
+from car_tools.scenario import load_scenario
+from closed_loop_helpers import closed_loop
+
+NAME = "pure_pursuit"
+PERIOD = 0.005  # s
+
+
+def circle_path(radius=3.0, cx=0.0, cy=0.0):
+    """Counter-clockwise circle of ``radius`` (m) around (cx, cy), starting at its lowest point."""
+    a = np.linspace(-math.pi / 2, 1.5 * math.pi, int(2 * math.pi * radius / 0.05) + 1)
+    return SampledPath.from_points(cx + radius * np.cos(a), cy + radius * np.sin(a))
+
+
+def line_path():
+    xs = np.linspace(-20.0, 40.0, 601)
+    return SampledPath.from_points(xs, np.zeros_like(xs))
+
+
+def test_declares_path_rear_axle_and_usual_defaults():
+    s = make_strategy(NAME, 1.0)
+    assert s.reference_kind == ReferenceKind.PATH and s.steered_point == "rear_axle"
+    g = s.gains
+    assert (g.path_speed, g.lookahead_gain, g.lookahead_min) == (1.0, 0.1, 2.0)
+    assert (g.regulate_speed, g.regulated_min_radius, g.regulated_min_speed) == (0, 0.9, 0.25)
+
+
+@pytest.mark.parametrize("gains, name", [({"lookahead_min": 0.0}, "pure_pursuit.lookahead_min"),
+                                         ({"lookahead_gain": -0.1}, "pure_pursuit.lookahead_gain"),
+                                         ({"regulate_speed": 2}, "pure_pursuit.regulate_speed"),
+                                         ({"servo_gain": 0.0}, "pure_pursuit.servo_gain"),
+                                         ({"lookahed": 1.0}, "pure_pursuit.lookahed")])
+def test_bad_gains_refused_by_name(gains, name):
+    with pytest.raises(ValueError, match=name.replace(".", r"\.")):
+        make_strategy(NAME, 1.0, gains)
+
+
+@pytest.mark.parametrize("radius", [0.5, 3.0, 10.0])
+@pytest.mark.parametrize("arc", [0.3, 2.1, 4.0])
+def test_a_carrot_on_the_circle_gives_its_curvature_whatever_the_lookahead(radius, arc):
+    # The car at the origin heading +x on the circle around (0, R): a carrot an arc length ahead on it.
+    a = arc / radius
+    x_b, y_b = radius * math.sin(a), radius * (1.0 - math.cos(a))
+    assert carrot_curvature(x_b, y_b) == pytest.approx(1.0 / radius, rel=1e-12)
+    assert carrot_curvature(-x_b, y_b) == pytest.approx(1.0 / radius, rel=1e-12)  # behind: same arc
+
+
+def test_carrot_at_the_car_steers_straight():
+    assert carrot_curvature(0.0, 0.0) == 0.0
+
+
+def test_regulated_speed_closed_form():
+    assert regulated_speed(1.0, 1 / 3.0, 0.9, 0.25) == 1.0               # radius 3 m > 0.9 m
+    assert regulated_speed(1.0, 2.0, 0.9, 0.25) == pytest.approx(0.5 / 0.9)
+    assert regulated_speed(-1.0, 2.0, 0.9, 0.25) == pytest.approx(-0.5 / 0.9)
+    assert regulated_speed(1.0, 10.0, 0.9, 0.25) == 0.25                  # floor
+    assert regulated_speed(0.1, 10.0, 0.9, 0.25) == 0.1                   # never faster than asked
+
+
+@pytest.mark.parametrize("speed", [1.0, -1.0])
+def test_steady_state_on_a_circle_is_atan_l_over_r(speed):
+    radius, wheelbase = 3.0, 1.0
+    path = circle_path(radius)
+    heading = 0.0  # at (0, -R) the tangent of the counter-clockwise circle is +x, backwards too
+    start = (0.0, -radius, heading, math.atan(wheelbase / radius))
+    log = closed_loop(make_strategy(NAME, wheelbase, {"path_speed": speed}), wheelbase, start, path, 10.0, PERIOD)
+    tail = [out for t, _, out in log if t > 5.0]
+    assert all(math.copysign(1, o.drive_velocity) == speed for o in tail)
+    for o in tail:
+        assert o.diagnostics["delta"] == pytest.approx(math.atan(wheelbase / radius), abs=2e-4)
+        assert abs(o.diagnostics["d"]) < 1e-4
+
+
+@pytest.mark.parametrize("speed", [1.0, -1.0])
+def test_lateral_error_on_a_straight_line_decays(speed):
+    path = line_path()
+    log = closed_loop(make_strategy(NAME, 1.0, {"path_speed": speed}), 1.0, (0.0, 0.8, 0.0, 0.0), path, 25.0, PERIOD)
+    d = np.array([abs(out.diagnostics["d"]) for _, _, out in log])
+    t = np.array([t for t, _, _ in log])
+    assert d[0] == pytest.approx(0.8, abs=1e-9)
+    assert d[t > 15.0].max() < 5e-3 * d[0]
+    assert d[t > 20.0].max() <= d[(t > 10.0) & (t < 15.0)].max()
+    assert all(math.copysign(1, out.drive_velocity) == speed for _, _, out in log)
+
+
+def test_regulated_speed_on_a_tight_circle():
+    radius = 0.5
+    path = circle_path(radius)
+    start = (0.0, -radius, 0.0, math.atan(1.0 / radius) * 0.5)
+    gains = {"regulate_speed": 1, "lookahead_min": 0.3, "lookahead_gain": 0.0, "max_steering_angle": 1.4}
+    log = closed_loop(make_strategy(NAME, 0.3, gains), 0.3, start, path, 8.0, PERIOD)
+    tail = [out for t, _, out in log if t > 6.0]
+    for o in tail:
+        assert o.drive_velocity == pytest.approx(radius / 0.9, rel=0.02)
+    plain = make_strategy(NAME, 0.3, {k: v for k, v in gains.items() if k != "regulate_speed"})
+    assert plain.safe_command(0.0, start, path).drive_velocity == 1.0
+
+
+@pytest.mark.parametrize("scenario", ["path_circle_pure_pursuit", "path_circle_pure_pursuit_realistic"])
+def test_circle_task_rear_axle_within_2_cm_rms_over_the_last_10_s(scenario):
+    sc = load_scenario(scenario)
+    assert sc.strategy.name == NAME and sc.vehicle.wheelbase == 1.0 and sc.duration == 30.0
+    arrays, guards, _, _ = simulate(sc)
+    err = np.abs(np.hypot(arrays["x"], arrays["y"] - 3.0) - 3.0)
+    tail = arrays["t"] >= arrays["t"][-1] - 10.0
+    rms = math.sqrt(float(np.mean(err[tail] ** 2)))
+    assert np.all(np.isfinite(arrays["v2"]))
+    if scenario.endswith("_realistic"):
+        assert rms < 0.1  # the issue sets no threshold (RMS reported); a sanity bound: it stays on the circle
+    else:
+        assert err[0] == pytest.approx(0.5, abs=1e-9)  # start 0.5 m outside
+        assert rms < 0.02 and not guards
+        assert arrays["phi"][-1] == pytest.approx(math.atan(1.0 / 3.0), abs=1e-3)
+
+
+@settings(max_examples=150, deadline=None)
+@given(x=st.floats(-10, 10), y=st.floats(-10, 10), theta=st.floats(-4, 4), phi=st.floats(-1.5, 1.5),
+       speed=st.floats(-3, 3), regulate=st.integers(0, 1))
+def test_commands_always_finite(x, y, theta, phi, speed, regulate):
+    s = make_strategy(NAME, 1.0, {"path_speed": speed, "regulate_speed": regulate})
+    out = s.command(0.0, (x, y, theta, phi), _PATH)
+    assert math.isfinite(out.drive_velocity) and math.isfinite(out.steering_rate)
+    assert all(isinstance(v, str) or math.isfinite(v) for v in out.diagnostics.values())
+
+
+_PATH = circle_path(3.0, 0.0, 3.0)
