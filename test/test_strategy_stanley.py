@@ -115,8 +115,8 @@ def test_circle_task_front_axle_within_2_cm_rms_over_the_last_10_s(scenario):
     sc = load_scenario(scenario)
     assert sc.strategy.name == NAME and sc.vehicle.wheelbase == 1.0 and sc.duration == 30.0
     arrays, guards, _, _ = simulate(sc)
-    l = sc.vehicle.wheelbase
-    fx, fy = arrays["x"] + l * np.cos(arrays["theta"]), arrays["y"] + l * np.sin(arrays["theta"])
+    wb = sc.vehicle.wheelbase
+    fx, fy = arrays["x"] + wb * np.cos(arrays["theta"]), arrays["y"] + wb * np.sin(arrays["theta"])
     err = np.abs(np.hypot(fx, fy - 3.0) - 3.0)
     tail = arrays["t"] >= arrays["t"][-1] - 10.0
     rms = math.sqrt(float(np.mean(err[tail] ** 2)))

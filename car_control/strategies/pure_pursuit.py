@@ -44,8 +44,7 @@ from car_common.frames import wrap_angle
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path import PathSequence
 from car_control.reference.path_coordinates import PathTracker
-from car_control.strategies._steering import (SERVO_GAIN, SERVO_GAIN_DOC, curvature_to_steering,
-                                              steering_rate_to)
+from car_control.strategies._steering import SERVO_GAIN, SERVO_GAIN_DOC, curvature_to_steering, steering_rate_to
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
 #: Below this carrot distance (m) the carrot is too close to give a curvature: steer straight.

@@ -70,8 +70,8 @@ class Stanley(Strategy):
     def command(self, t: float, state: State, reference: Any) -> StrategyOutput:
         g = self.gains
         x, y, theta, phi = state
-        l = self.wheelbase
-        front = (x + l * math.cos(theta), y + l * math.sin(theta), theta, phi)
+        wb = self.wheelbase  # m
+        front = (x + wb * math.cos(theta), y + wb * math.sin(theta), theta, phi)
         pc = self._tracker.coordinates(front, reference, 1.0)
         theta_e = -wrap_angle(pc.theta_p)           # theta_t - theta
         delta = stanley_steering(theta_e, -pc.d, g.path_speed, g.k, g.k_soft)
