@@ -138,3 +138,46 @@ def test_commands_always_finite(x, y, theta, phi, speed, regulate):
 
 
 _PATH = circle_path(3.0, 0.0, 3.0)
+
+
+def _offset_of_the_lookahead_denominator_form(radius: float, lookahead: float) -> float:
+    """r - R (m) solving 2 sin(alpha(r)) / L_f = 1/r: a car on a concentric circle of radius r, carrot
+    on the path an arc L_f ahead of its projection (bisection on r in (R, R + 0.5))."""
+    a = lookahead / radius
+
+    def residual(r):
+        x_b, y_b = radius * math.sin(a), r - radius * math.cos(a)
+        return 2.0 * y_b / math.hypot(x_b, y_b) / lookahead - 1.0 / r
+
+    lo, hi = radius, radius + 0.5
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if residual(mid) > 0 else (mid, hi)  # residual(R) < 0 < residual(R + 0.5)
+    return 0.5 * (lo + hi) - radius
+
+
+def test_the_lookahead_in_the_denominator_would_settle_outside_the_circle(monkeypatch):
+    # Why the law uses the carrot's true distance: with Coulter's 2 sin(alpha) / L_f instead, the
+    # circle task settles on the concentric circle the steady-state equation predicts (1.3 cm out).
+    import car_control.strategies.pure_pursuit as module
+    lookahead = 0.1 * 1.0 + 2.0
+    monkeypatch.setattr(module, "carrot_curvature",
+                        lambda x_b, y_b: 2.0 * y_b / (math.hypot(x_b, y_b) * lookahead) if (x_b or y_b) else 0.0)
+    arrays, *_ = simulate(load_scenario("path_circle_pure_pursuit"))
+    offset = float(np.hypot(arrays["x"][-1], arrays["y"][-1] - 3.0) - 3.0)
+    expected = _offset_of_the_lookahead_denominator_form(3.0, lookahead)
+    assert expected > 0.01
+    assert offset == pytest.approx(expected, rel=0.02)
+
+
+def test_follows_a_path_with_a_cusp_reversing_after_it():
+    from car_control.reference.path import PathSequence
+    xs = np.concatenate([np.linspace(0, 8, 81), np.linspace(8, 0, 81)[1:]])
+    ys = np.concatenate([np.zeros(81), 0.05 * np.linspace(0, 8, 81)[1:] ** 2])
+    path = PathSequence.from_points(xs, ys)
+    log = closed_loop(make_strategy(NAME, 1.0, {"lookahead_min": 1.0}), 1.0, (0.0, 0.2, 0.0, 0.0), path, 15.5, PERIOD)
+    before = [out for t, _, out in log if t < 7.5]
+    after = [out for t, _, out in log if t > 9.0]
+    assert all(o.drive_velocity > 0 and o.diagnostics["segment"] == 0 for o in before)
+    assert all(o.drive_velocity < 0 and o.diagnostics["segment"] == 1 for o in after)
+    assert max(abs(o.diagnostics["d"]) for o in after if o.diagnostics["s"] > 2.0) < 0.05
