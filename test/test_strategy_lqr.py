@@ -127,3 +127,12 @@ def test_the_ideal_circle_scenario_ends_on_the_circle():
     print(f"path_circle_lqr: rear-axle RMS distance to the circle over the last 10 s = {rms:.3e} m")
     assert rms < 0.02
     assert not guards
+
+
+def test_a_steering_angle_beyond_the_law_range_does_not_kick():
+    """phi near pi/2 (a lagging actuator): the rate term uses phi clipped to max_steering_angle."""
+    ell = 1.0
+    s = make_strategy(NAME, ell)
+    out = s.command(0.0, (2.0, 0.0, 0.0, 1.55), straight_path())
+    assert out.diagnostics["theta_e_rate"] == pytest.approx(math.tan(s.gains.max_steering_angle) / ell, rel=1e-9)
+    assert abs(out.diagnostics["feedback"]) < 0.01

@@ -20,7 +20,8 @@ of the discrete algebraic Riccati equation (DARE) P = Q + A^T P A - A^T P B (R +
 Q = I, R = 1 (seed notes). P is found by the structure-preserving doubling algorithm (quadratic
 convergence; numpy only) and K cached per speed. Unlike PythonRobotics (finite differences of the
 errors), the rates are taken from the model at the measured state: e' = v sin(theta_e) and
-theta_e' = v tan(phi) / l - v kappa cos(theta_e) / (1 - kappa e).
+theta_e' = v tan(phi) / l - v kappa cos(theta_e) / (1 - kappa e), with phi clipped to
+``max_steering_angle`` (a lagging actuator beyond it would make tan(phi) blow up near pi/2).
 
 Backwards (``speed`` < 0) the same model holds with v < 0 (B and A change sign with v) and the
 DARE gives the gain for it. At |v| below ``min_speed`` the model loses controllability (B = 0): the
@@ -38,7 +39,7 @@ import numpy as np
 
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path_coordinates import PathTracker
-from car_control.strategies._steering import SERVO_GAIN, SERVO_GAIN_DOC, steering_rate_to
+from car_control.strategies._steering import SERVO_GAIN, SERVO_GAIN_DOC, clip, steering_rate_to
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
 
@@ -149,7 +150,11 @@ class Lqr(Strategy):
             guards.append("low_speed")
         k = self.gain_at(v_model)
         e_rate = v * math.sin(theta_e)
-        theta_e_rate = v * math.tan(phi) / self.wheelbase - v * kappa * math.cos(theta_e) / margin
+        # The measured angle clipped to the law's steering range: beyond it (a lagging or overshooting
+        # actuator) tan(phi) -> inf near pi/2 would turn the small rate gain into a kick.
+        phi_model = clip(phi, g.max_steering_angle)
+        theta_e_rate = (v * math.tan(phi_model) / self.wheelbase
+                        - v * kappa * math.cos(theta_e) / margin)
         x = (e, e_rate, theta_e, theta_e_rate)
         feedback = -float(sum(ki * xi for ki, xi in zip(k[0], x)))
         delta = math.atan(self.wheelbase * kappa) + feedback
