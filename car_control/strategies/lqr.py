@@ -26,6 +26,9 @@ theta_e' = v tan(phi) / l - v kappa cos(theta_e) / (1 - kappa e), with phi clipp
 Backwards (``speed`` < 0) the same model holds with v < 0 (B and A change sign with v) and the
 DARE gives the gain for it. At |v| below ``min_speed`` the model loses controllability (B = 0): the
 gain of ``min_speed`` (with the sign of v) is used, reported as guard ``low_speed``.
+The per-step rate states make K depend on dt: at dt = 1 ms the rate gains are ~1e-3 s (almost no
+damping), at dt = 20 ms ~3e-2 s. With a slow actuator (the ``realistic`` profile: rate limit, lag and
+delay together) the 1 ms design falls into a limit cycle on the circle while a 20 ms one converges.
 Guard: 1 - kappa e -> 0 is clamped to ``min_margin`` (guard ``curvature_centre``).
 The steering rate follows from the servo :func:`car_control.strategies._steering.steering_rate_to`.
 """
@@ -58,8 +61,9 @@ def solve_dare(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray,
                tol: float = 1e-13, max_iter: int = 100) -> np.ndarray:
     """The stabilising solution P of P = Q + A'PA - A'PB (R + B'PB)^-1 B'PA.
 
-    Structure-preserving doubling algorithm (Chu, Fan, Lin 2005, "A structure-preserving doubling
-    algorithm for continuous-time algebraic Riccati equations", and its discrete form): with
+    Doubling algorithm (Anderson 1978, "Second-order convergent algorithms for the steady-state
+    Riccati equation", Int. J. Control 28; in its structure-preserving form, Chu, Fan, Lin, Wang 2004,
+    Int. J. Control 77): with
     A_0 = A, G_0 = B R^-1 B', H_0 = Q, W = I + G_k H_k::
 
         A_{k+1} = A_k W^-1 A_k,  G_{k+1} = G_k + A_k W^-1 G_k A_k',  H_{k+1} = H_k + A_k' H_k W^-1 A_k
