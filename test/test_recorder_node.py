@@ -18,6 +18,7 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 import bag_publisher  # noqa: E402
 from car_bag import reader, recover, schemas  # noqa: E402
 from car_bag.info import bag_info  # noqa: E402
+from car_tools.cli import SUBCOMMANDS  # noqa: E402
 from car_tools.processes import wait_until  # noqa: E402
 from ros2msg_decoder import decode, message_to_dict  # noqa: E402
 
@@ -183,8 +184,7 @@ EXECUTABLES = {
     "recorder": RECORDER,
     "car": [sys.executable, "-m", "car_tools.cli"],
 }
-CAR_SUBCOMMANDS = ["run", "paper", "list", "bench", "report", "play", "bag", "bag info", "bag export",
-                   "bag recover"]
+CAR_SUBCOMMANDS = [*SUBCOMMANDS, "bag info", "bag export", "bag recover"]  # every `car` subcommand
 
 
 @pytest.mark.slow
