@@ -34,6 +34,13 @@ Curves (``make_curve(name, params, direction)``):
   changes, and for checking the zero-velocity guards. Params ``speed`` (> 0 m/s, 1.0),
   ``cusp_time`` T (> 0 s, 2.0), ``lateral`` (m, 0.2), ``x0``, ``y0`` (m, 0.0).
 
+- ``reeds_shepp``: not a flat output but a path source (``reference.kind: path`` only): the shortest
+  Reeds-Shepp path (cusps included) from ``(start_x, start_y, start_theta)`` to ``(goal_x, goal_y,
+  goal_theta)`` with turning radius ``turning_radius`` (m; ``l / tan(phi_max)`` for a steering limit
+  ``phi_max``), computed by OMPL and sampled every ``spacing`` m
+  (:mod:`car_control.reference.reeds_shepp`). Params ``start_*``, ``goal_*`` (m, rad, 0.0),
+  ``turning_radius`` (> 0 m, 1.0), ``spacing`` (m, 0.01).
+
 ``direction="backward"`` drives the same flat output backwards: the derivatives are unchanged and
 the samples carry ``direction = -1`` (v = -sqrt(...) in (21)), so the reference heading is turned by
 pi and the reference steering angle changes sign.
@@ -223,7 +230,42 @@ class Cusp(Curve):
         return self.direction if t < self._t_cusp else -self.direction
 
 
-CURVES: dict[str, type[Curve]] = {c.name: c for c in (Line, Circle, Sinusoid, Eight, Cusp)}
+class ReedsShepp(Curve):
+    """A path source, not a flat output: the shortest Reeds-Shepp path from the start pose to the
+    goal pose with turning radius ``turning_radius`` (:mod:`car_control.reference.reeds_shepp`, OMPL).
+
+    It only makes paths (``reference.kind: path``): :meth:`path_points` gives its samples in travel
+    order, with cusps; :meth:`derivatives` refuses (its curvature jumps, so it has no third
+    derivative for (21)-(24)). A scenario sets the start to its initial state and the radius to
+    ``l / tan(phi_max)`` of its steering limit.
+    """
+
+    name = "reeds_shepp"
+    spec = {"start_x": (0.0, _finite, "finite (m)"), "start_y": (0.0, _finite, "finite (m)"),
+            "start_theta": (0.0, _finite, "finite (rad)"),
+            "goal_x": (0.0, _finite, "finite (m)"), "goal_y": (0.0, _finite, "finite (m)"),
+            "goal_theta": (0.0, _finite, "finite (rad)"),
+            "turning_radius": (1.0, _positive, "> 0 m (l / tan(phi_max))"),
+            "spacing": (0.01, lambda v: math.isfinite(v) and 1e-3 <= v <= 0.1, "in [0.001, 0.1] m")}
+
+    def _setup(self, start_x: float, start_y: float, start_theta: float, goal_x: float, goal_y: float,
+               goal_theta: float, turning_radius: float, spacing: float) -> None:
+        if self.direction != 1:
+            raise ValueError("reeds_shepp plans its own directions of travel: use direction forward")
+        from car_control.reference.reeds_shepp import plan
+
+        self.plan = plan((start_x, start_y, start_theta), (goal_x, goal_y, goal_theta), turning_radius, spacing)
+        self.duration = self.plan.length
+
+    def path_points(self) -> tuple[list[float], list[float]]:
+        """The path's samples ``(x, y)`` (m) in travel order, cusp points included."""
+        return list(self.plan.x), list(self.plan.y)
+
+    def derivatives(self, t: float) -> Derivatives:
+        raise ValueError("curve reeds_shepp is a path (reference.kind: path), not a trajectory")
+
+
+CURVES: dict[str, type[Curve]] = {c.name: c for c in (Line, Circle, Sinusoid, Eight, Cusp, ReedsShepp)}
 
 
 def curve_names() -> list[str]:

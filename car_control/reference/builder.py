@@ -146,6 +146,8 @@ def path_points(shape: Any, duration: float, sample_period: float = PATH_SAMPLE_
     """Points ``(x, y)`` of ``shape`` (a curve with ``sample(t)``) at curve times from 0 over
     ``duration`` s (or the curve's own shorter ``duration``). A closed curve (circle, figure eight)
     is sampled over exactly one period so that the path closes on itself instead of overlapping."""
+    if callable(getattr(shape, "path_points", None)):
+        return shape.path_points()   # a path source (reeds_shepp): its own samples, cusps included
     span = min(float(duration), float(getattr(shape, "duration", math.inf)))
     count = max(3, min(int(math.ceil(span / sample_period)) + 1, max_points))
     times = [i * span / (count - 1) for i in range(count)]
