@@ -10,7 +10,7 @@ fraction ``f`` of that length.
 The car of the chapter (rear-axle midpoint, wheelbase ``l``, steering angle ``phi``) turns on a
 circle of radius ``l / tan|phi|`` (kinematic model, eq. (1) of the chapter: theta' = v tan(phi) / l),
 so a steering limit ``phi_max`` gives the smallest radius ``r = l / tan(phi_max)``
-(:func:`turning_radius_from_steering`).
+(:func:`turning_radius_from_steering`); a plan for a follower keeps :data:`STEERING_MARGIN` back.
 
 :func:`plan` samples the path every ``spacing`` m of arc length, adds the exact cusp points (found
 by the direction of travel, the sign of the chord along the heading, flipping, and refined to the
@@ -46,13 +46,23 @@ class ReedsSheppPlan:
     turning_radius: float
 
 
-def turning_radius_from_steering(wheelbase: float, max_steering: float) -> float:
-    """Smallest turning radius of the rear-axle midpoint, ``l / tan(phi_max)`` (m)."""
+#: Steering angle (rad) kept back from the limit when planning, for the follower's feedback: a path
+#: whose arcs need the limit itself leaves no steering to correct errors with (park_reeds_shepp with
+#: r = l / tan(0.6) ends 5 cm, 0.13 rad off with the steering pinned at the limit; with 0.1 rad kept
+#: back, 1 mm).
+STEERING_MARGIN = 0.1
+
+
+def turning_radius_from_steering(wheelbase: float, max_steering: float, margin: float = 0.0) -> float:
+    """Turning radius of the rear-axle midpoint at steering ``max_steering - margin``:
+    ``l / tan(phi_max - margin)`` (m); with ``margin = 0`` the smallest radius the car can drive."""
     if not (math.isfinite(wheelbase) and wheelbase > 0):
         raise ValueError(f"wheelbase must be > 0 m, got {wheelbase!r}")
     if not (math.isfinite(max_steering) and 0 < max_steering < math.pi / 2):
         raise ValueError(f"max_steering must be in (0, pi/2) rad, got {max_steering!r}")
-    return wheelbase / math.tan(max_steering)
+    if not (math.isfinite(margin) and 0 <= margin < max_steering):
+        raise ValueError(f"margin must be in [0, max_steering) rad, got {margin!r}")
+    return wheelbase / math.tan(max_steering - margin)
 
 
 def _pose(values: Sequence[float], what: str) -> tuple[float, float, float]:
