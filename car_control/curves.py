@@ -38,8 +38,8 @@ Curves (``make_curve(name, params, direction)``):
   Reeds-Shepp path (cusps included) from ``(start_x, start_y, start_theta)`` to ``(goal_x, goal_y,
   goal_theta)`` with turning radius ``turning_radius`` (m; ``l / tan(phi_max)`` for a steering limit
   ``phi_max``), computed by OMPL and sampled every ``spacing`` m
-  (:mod:`car_control.reference.reeds_shepp`). Params ``start_*``, ``goal_*`` (m, rad, 0.0),
-  ``turning_radius`` (> 0 m, 1.0), ``spacing`` (m, 0.01).
+  (:mod:`car_control.reference.reeds_shepp`). Params ``start_*``, ``goal_*`` (m, rad; 0.0 but start_y 1.0: the
+  1 m sideways parking move), ``turning_radius`` (> 0 m, 1.0), ``spacing`` (m, 0.01).
 
 ``direction="backward"`` drives the same flat output backwards: the derivatives are unchanged and
 the samples carry ``direction = -1`` (v = -sqrt(...) in (21)), so the reference heading is turned by
@@ -241,7 +241,7 @@ class ReedsShepp(Curve):
     """
 
     name = "reeds_shepp"
-    spec = {"start_x": (0.0, _finite, "finite (m)"), "start_y": (0.0, _finite, "finite (m)"),
+    spec = {"start_x": (0.0, _finite, "finite (m)"), "start_y": (1.0, _finite, "finite (m)"),
             "start_theta": (0.0, _finite, "finite (rad)"),
             "goal_x": (0.0, _finite, "finite (m)"), "goal_y": (0.0, _finite, "finite (m)"),
             "goal_theta": (0.0, _finite, "finite (rad)"),

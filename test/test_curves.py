@@ -26,7 +26,7 @@ def test_derivatives_match_finite_differences(name, params):
 
 
 def test_names_and_errors():
-    assert curve_names() == ["circle", "cusp", "eight", "line", "sinusoid"]
+    assert curve_names() == ["circle", "cusp", "eight", "line", "reeds_shepp", "sinusoid"]
     with pytest.raises(ValueError, match="known curves"):
         make_curve("spiral")
     with pytest.raises(ValueError, match=r"circle\.radius must be > 0 m"):
