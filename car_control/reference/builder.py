@@ -11,7 +11,10 @@ what it received), so both kinds of run see identical references.
   whatever the duration); the strategies turn it into the reference car state with (21)-(24).
 - ``path`` (:func:`build_path_reference`): the same curve reduced to geometry, points ``(x, y)``
   taken along it (:class:`car_control.reference.path.SampledPath`), for path following in path
-  coordinates (14)-(15).
+  coordinates (14)-(15). A path source (a "curve" with ``path_points()``, such as ``reeds_shepp``:
+  the OMPL Reeds-Shepp plan from a start to a goal pose, :mod:`car_control.reference.reeds_shepp`)
+  gives its own points, cusps included, and the path is a
+  :class:`car_control.reference.path.PathSequence`.
 - ``goal`` (:func:`build_goal`): a :class:`car_control.reference.types.Goal` (point
   stabilisation, Sect. 4).
 
