@@ -11,7 +11,10 @@ what it received), so both kinds of run see identical references.
   whatever the duration); the strategies turn it into the reference car state with (21)-(24).
 - ``path`` (:func:`build_path_reference`): the same curve reduced to geometry, points ``(x, y)``
   taken along it (:class:`car_control.reference.path.SampledPath`), for path following in path
-  coordinates (14)-(15).
+  coordinates (14)-(15). A path source (a "curve" with ``path_points()``, such as ``reeds_shepp``:
+  the OMPL Reeds-Shepp plan from a start to a goal pose, :mod:`car_control.reference.reeds_shepp`)
+  gives its own points, cusps included, and the path is a
+  :class:`car_control.reference.path.PathSequence`.
 - ``goal`` (:func:`build_goal`): a :class:`car_control.reference.types.Goal` (point
   stabilisation, Sect. 4).
 
@@ -146,6 +149,8 @@ def path_points(shape: Any, duration: float, sample_period: float = PATH_SAMPLE_
     """Points ``(x, y)`` of ``shape`` (a curve with ``sample(t)``) at curve times from 0 over
     ``duration`` s (or the curve's own shorter ``duration``). A closed curve (circle, figure eight)
     is sampled over exactly one period so that the path closes on itself instead of overlapping."""
+    if callable(getattr(shape, "path_points", None)):
+        return shape.path_points()   # a path source (reeds_shepp): its own samples, cusps included
     span = min(float(duration), float(getattr(shape, "duration", math.inf)))
     count = max(3, min(int(math.ceil(span / sample_period)) + 1, max_points))
     times = [i * span / (count - 1) for i in range(count)]
