@@ -26,11 +26,13 @@ the feedforward delta = atan(l c), reported as guard ``mpc_fallback_previous_pla
 ``mpc_fallback_feedforward``; the next solve is tried one ``replan_period`` later.
 ``reset()`` drops the plan and the solver (the next solve is cold).
 
-Reverse driving: when the car points against the path's travel direction (cos(theta_p) < 0 when the
-segment is entered) it drives backwards along it, v1 = -path_speed, the reference heading is
-theta_t + pi and delta_ref = -atan(l c)... i.e. atan(l c gear) with gear = -1. On a path with cusps
-(:class:`car_control.reference.path.PathSequence`, see :mod:`car_control.reference.path`) the gear
-is chosen again on each segment, so a Reeds-Shepp path is followed forwards and backwards.
+Reverse driving: the projection moves along the path at ds/dt = ``path_speed`` (negative: towards
+decreasing s). The car's orientation o = sign(cos(theta_p)) is taken when it enters a segment: o = 1
+when it points along the path's tangent, -1 against it. Then v1 = o path_speed (the car reverses when
+v1 < 0), the reference heading is theta_t + pi when o = -1, and the feedforward is
+delta_ref = atan(o l c) (from theta_t' = c ds/dt = v1 tan(delta)/l). On a path with cusps
+(:class:`car_control.reference.path.PathSequence`, see :mod:`car_control.reference.path`) the
+orientation is taken again on each segment, so a Reeds-Shepp path is followed forwards and backwards.
 
 Diagnostics (``/diagnostics`` and the headless ``diagnostics.csv``): ``solve_time_ms`` (wall time
 of the last solve, data building included), ``solve_time_max_ms`` (since reset), ``solves``,
@@ -101,8 +103,8 @@ class Mpc(Strategy):
         self._last: QpSolution | None = None
         self._solves = 0
         self._max_ms = 0.0
-        self._gear = 1.0
-        self._gear_key: tuple[int, int] | None = None  # (id of the path, segment) the gear was chosen on
+        self._orientation = 1.0  # o: +1 the car points along the path's tangent, -1 against it
+        self._orientation_key: tuple[int, int] | None = None  # (id of the path, segment) o was taken on
         self._plan_key: tuple[int, int] | None = None
 
     # ------------------------------------------------------------------ helpers
@@ -126,11 +128,11 @@ class Mpc(Strategy):
         g, n = self.gains, self.gains.horizon
         refs = np.empty((n + 1, 3))
         deltas = np.empty(n + 1)
-        flip = 0.0 if self._gear > 0 else math.pi
+        flip = 0.0 if self._orientation > 0 else math.pi
         for k in range(n + 1):
             x, y, th, c, _, _ = path.evaluate(s0 + g.path_speed * k * g.step)
             refs[k] = (x, y, th + flip)
-            deltas[k] = clip(math.atan(self.wheelbase * c * self._gear), g.max_steer)
+            deltas[k] = clip(math.atan(self.wheelbase * c * self._orientation), g.max_steer)
         refs[:, 2] = np.unwrap(refs[:, 2])
         return refs, deltas[:n]
 
@@ -169,10 +171,10 @@ class Mpc(Strategy):
         pc = self._tracker.coordinates(state, reference, direction)
         path = self._segment(reference)
         key = (id(path), self._tracker.segment)
-        if key != self._gear_key:  # entering a segment: forwards if the car points along the travel direction
-            self._gear = 1.0 if math.cos(pc.theta_p) * direction >= 0.0 else -1.0
-            self._gear_key = key
-        speed = g.path_speed * self._gear
+        if key != self._orientation_key:  # entering a segment: does the car point along its tangent?
+            self._orientation = 1.0 if math.cos(pc.theta_p) >= 0.0 else -1.0
+            self._orientation_key = key
+        speed = g.path_speed * self._orientation
         refs, ref_deltas = self._reference(path, pc.s)
         replan = (self._plan is None or self._t_attempt is None or key != self._plan_key
                   or t < self._t_attempt - _EPS_T or t - self._t_attempt >= g.replan_period - _EPS_T)
@@ -185,7 +187,7 @@ class Mpc(Strategy):
         last = self._last
         diagnostics: dict[str, float | str] = {
             "s": pc.s, "d": pc.d, "theta_p": pc.theta_p, "curvature": pc.c, "delta": delta,
-            "delta_ref": float(ref_deltas[0]), "gear": self._gear, "replanned": 1.0 if replan else 0.0,
+            "delta_ref": float(ref_deltas[0]), "orientation": self._orientation, "replanned": 1.0 if replan else 0.0,
             "solves": float(self._solves), "solve_time_max_ms": self._max_ms,
         }
         if last is not None:

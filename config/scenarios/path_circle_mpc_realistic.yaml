@@ -7,7 +7,11 @@ description: >-
   heading errors, R = 0.01 on delta - atan(l kappa), R_d = 1 on its increments, |delta| <= 45 deg,
   |delta'| <= 30 deg/s, solved by OSQP every 50 ms (warm-started), speed fixed at 1 m/s. The
   offset decays within the steering-rate limit and the steering settles at atan(l / R) = 0.3218 rad
-  with the rear axle on the circle; the solve times are in diagnostics.csv.
+  with the rear axle on the circle; the solve times are in diagnostics.csv. Realistic vehicle
+  profile (car_sim.vehicle.realistic: steering angle limit 0.6 rad and rate limit 1.5 rad/s, speed
+  limit, steering lag and command delay, backlash and dead zones, understeer, odometry noise, bias
+  and quantisation, seeded): shows how close the MPC stays to the circle with them (RMS reported,
+  no threshold).
 vehicle: {model: rear_drive, wheelbase: 1.0, substeps: 4, profile: realistic}
 initial_state: [0.0, -0.5, 0.0, 0.0]
 duration: 30.0
