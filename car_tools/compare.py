@@ -41,6 +41,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from car_tools.metrics import steered_point_of, steered_xy
 from car_tools.report import METRICS_JSON, SCENARIO_YAML, TRAJECTORY_CSV
 
 #: Default length of the final window the "after the transient" errors are taken over, s.
@@ -51,7 +52,6 @@ DEFAULT_THRESHOLD_M = 0.02
 BOUND_RTOL = 1e-9
 #: Steering angle within this of its limit counts as at the limit, rad.
 ANGLE_AT_LIMIT_RAD = 1e-6
-STEERED_POINTS = ("rear_axle", "front_axle")
 
 
 @dataclass
@@ -69,26 +69,6 @@ class RunComparison:
     error: np.ndarray = field(repr=False)
     xy: tuple[np.ndarray, np.ndarray] = field(repr=False)
     reference_xy: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
-
-
-# -- geometry -------------------------------------------------------------------------------------
-def steered_xy(x: np.ndarray, y: np.ndarray, theta: np.ndarray, wheelbase: float, point: str
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """The steered point of each row: the rear axle (x, y), or the front axle
-    (x + l cos theta, y + l sin theta) (eq. (4)'s geometry, l the wheelbase, m)."""
-    if point == "front_axle":
-        return x + wheelbase * np.cos(theta), y + wheelbase * np.sin(theta)
-    if point == "rear_axle":
-        return np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    raise ValueError(f"steered point must be one of {', '.join(STEERED_POINTS)}, got {point!r}")
-
-
-def steered_point_of(strategy: str) -> str:
-    """``Strategy.steered_point`` of a registered strategy (ValueError for an unknown one)."""
-    from car_control.strategies import strategy_class
-
-    point = getattr(strategy_class(strategy), "steered_point", "rear_axle")
-    return point if point in STEERED_POINTS else "rear_axle"
 
 
 def error_signal(arrays: Mapping[str, np.ndarray], kind: str, reference: Any, wheelbase: float, point: str

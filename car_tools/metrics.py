@@ -225,6 +225,30 @@ def goal_metrics(arrays: Mapping[str, np.ndarray], goal: Sequence[float]) -> dic
     }
 
 
+# -- the steered point ----------------------------------------------------------------------------
+#: The points a strategy may steer onto its reference (:attr:`Strategy.steered_point`).
+STEERED_POINTS = ("rear_axle", "front_axle")
+
+
+def steered_xy(x: np.ndarray, y: np.ndarray, theta: np.ndarray, wheelbase: float, point: str
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """The steered point of each row: the rear axle (x, y), or the front axle
+    (x + l cos theta, y + l sin theta) (eq. (4)'s geometry, l the wheelbase, m)."""
+    if point == "front_axle":
+        return x + wheelbase * np.cos(theta), y + wheelbase * np.sin(theta)
+    if point == "rear_axle":
+        return np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    raise ValueError(f"steered point must be one of {', '.join(STEERED_POINTS)}, got {point!r}")
+
+
+def steered_point_of(strategy: str) -> str:
+    """``Strategy.steered_point`` of a registered strategy (ValueError for an unknown one)."""
+    from car_control.strategies import strategy_class
+
+    point = getattr(strategy_class(strategy), "steered_point", "rear_axle")
+    return point if point in STEERED_POINTS else "rear_axle"
+
+
 # -- path following ----------------------------------------------------------------------------
 def path_errors(arrays: Mapping[str, np.ndarray], path: Any) -> dict[str, np.ndarray]:
     """Path coordinates of each row (Sect. 2.3): signed distance ``d`` (m) of the rear axle to ``path``
@@ -363,13 +387,20 @@ KIND_METRICS: Mapping[ReferenceKind, KindMetrics] = MappingProxyType({
 })
 
 
-def analyse_run(arrays: Mapping[str, np.ndarray], kind: Any, reference: Any, wheelbase: float
-                ) -> tuple[dict[str, Any], dict[str, Any]]:
+def analyse_run(arrays: Mapping[str, np.ndarray], kind: Any, reference: Any, wheelbase: float,
+                steered_point: str = "rear_axle") -> tuple[dict[str, Any], dict[str, Any]]:
     """``(metrics, figure inputs)`` of a run with a ``kind`` reference: the metrics JSON-friendly
-    (with the run's duration and rows), the figure inputs with ``kind`` and ``wheelbase``."""
+    (with the run's duration and rows), the figure inputs with ``kind`` and ``wheelbase``. A path
+    is measured at the strategy's ``steered_point`` (the front axle for Stanley: its rear axle runs
+    inside a circle by design), named in the metrics."""
     kind = reference_kind(kind)
     t = arrays["t"]
     common = {"duration": float(t[-1] - t[0]) if t.size else 0.0, "rows": int(t.size)}
+    if kind is ReferenceKind.PATH:
+        common["steered_point"] = steered_point
+        if steered_point != "rear_axle":
+            x, y = steered_xy(arrays["x"], arrays["y"], arrays["theta"], wheelbase, steered_point)
+            arrays = {**arrays, "x": x, "y": y}
     m, plot = KIND_METRICS[kind].analyse(arrays, reference, wheelbase)
     return json_safe({**common, **m}), {"kind": kind, "wheelbase": wheelbase, **plot}
 

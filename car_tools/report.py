@@ -93,7 +93,8 @@ def analyse(arrays: Mapping[str, np.ndarray], scenario: Any, reference: Any
         m = M.json_safe({"duration": float(t[-1] - t[0]), "rows": int(t.size), "kind": None,
                          "inputs": M.input_summary(arrays)})
         return m, {"kind": None}
-    return M.analyse_run(arrays, scenario.reference.kind, reference, scenario.vehicle.wheelbase)
+    return M.analyse_run(arrays, scenario.reference.kind, reference, scenario.vehicle.wheelbase,
+                         steered_point=M.steered_point_of(scenario.strategy.name))
 
 
 def write_run_outputs(out_dir: Path, arrays: Mapping[str, Any], scenario: Any, reference: Any = None, *,

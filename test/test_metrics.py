@@ -144,3 +144,27 @@ def test_summary_line_for_each_kind():
     line = M.summary_line(M.json_safe(M.trajectory_metrics(arrays, ref)))
     assert "converged" in line and "1.96 s" in line
     assert M.summary_line({}) == "no metrics"
+
+
+def test_a_path_is_measured_at_the_strategys_steered_point():
+    from car_control.reference.kinds import build_reference
+
+    # A car whose FRONT axle runs on the circle of radius 3 m around (0, 3): its rear axle is on
+    # the circle of radius sqrt(R^2 - l^2) (the chord l from rear to front axle), heading tangent
+    # to that inner circle.
+    radius, wheelbase = 3.0, 1.0
+    path = build_reference("path", "circle", {"radius": radius, "angular_velocity": 1 / radius},
+                           wheelbase=wheelbase, sample_period=0.001, duration=40.0)
+    inner = math.sqrt(radius * radius - wheelbase * wheelbase)
+    angle = np.linspace(0.0, 2.0, 50)
+    arrays = {"t": angle, "x": inner * np.sin(angle), "y": 3.0 - inner * np.cos(angle),
+              "theta": angle, "phi": np.full(50, math.asin(wheelbase / radius)),
+              "v1": np.ones(50), "v2": np.zeros(50)}
+    # (x, y) + l (cos theta, sin theta) lies on the circle: check the construction first
+    fx, fy = M.steered_xy(arrays["x"], arrays["y"], arrays["theta"], wheelbase, "front_axle")
+    np.testing.assert_allclose(np.hypot(fx, fy - 3.0), radius, atol=1e-12)
+    front, _ = M.analyse_run(arrays, "path", path, wheelbase, steered_point="front_axle")
+    rear, _ = M.analyse_run(arrays, "path", path, wheelbase)
+    assert front["steered_point"] == "front_axle" and rear["steered_point"] == "rear_axle"
+    assert abs(front["rms_distance"]) < 1e-3
+    assert abs(rear["final_distance"]) == pytest.approx(radius - inner, abs=1e-3)
