@@ -8,26 +8,19 @@ import numpy as np
 import pytest
 
 from car_control.reference.kinds import ReferenceKind
-from car_control.reference.path import SampledPath
 from car_control.strategies import make_strategy
 from car_control.strategies._steering import SERVO_GAIN
 from car_control.strategies.lqr import error_model, lqr_gain, solve_dare
 from car_tools.headless import simulate
 from car_tools.scenario import load_scenario
-from closed_loop_helpers import closed_loop
+from closed_loop_helpers import circle_path, closed_loop, line_path
 
 NAME = "lqr"
 RADIUS = 3.0  # m
 
 
-def straight_path():
-    xs = np.linspace(-5.0, 40.0, 451)
-    return SampledPath.from_points(xs, np.zeros_like(xs))
 
 
-def circle_path(radius=RADIUS):
-    a = np.linspace(0.0, 2 * math.pi, int(2 * math.pi * radius / 0.05) + 1)
-    return SampledPath.from_points(radius * np.sin(a), radius * (1 - np.cos(a)))
 
 
 def riccati_residual(a, b, q, r, p):
@@ -80,7 +73,7 @@ def test_the_law_on_a_straight_line(e, theta_e, phi):
     """kappa = 0: delta = -K (e, v sin theta_e, theta_e, v tan(phi) / l)."""
     ell, v = 0.8, 1.0
     s = make_strategy(NAME, ell, {"speed": v})
-    out = s.command(0.0, (2.0, e, theta_e, phi), straight_path())
+    out = s.command(0.0, (2.0, e, theta_e, phi), line_path())
     x = np.array([e, v * math.sin(theta_e), theta_e, v * math.tan(phi) / ell])
     delta = -float(s.gain_at(v)[0] @ x)
     assert out.diagnostics["delta"] == pytest.approx(delta, abs=1e-8)
@@ -100,7 +93,7 @@ def test_steady_state_on_the_circle(speed):
 
 @pytest.mark.parametrize("speed", [1.0, -1.0])
 def test_an_offset_on_a_straight_line_decays_forwards_and_backwards(speed):
-    path = straight_path()
+    path = line_path()
     start = (15.0, 0.6, 0.2, 0.0)
     log = closed_loop(make_strategy(NAME, 1.0, {"speed": speed, "period": 0.002}), 1.0, start, path, 14.0, 0.002)
     x_end, y_end, theta_end, _ = log.final_state
@@ -109,7 +102,7 @@ def test_an_offset_on_a_straight_line_decays_forwards_and_backwards(speed):
 
 
 def test_low_speed_and_the_centre_of_curvature_are_guarded_and_finite():
-    out = make_strategy(NAME, 1.0, {"speed": 0.0}).safe_command(0.0, (2.0, 0.4, 0.1, 0.0), straight_path())
+    out = make_strategy(NAME, 1.0, {"speed": 0.0}).safe_command(0.0, (2.0, 0.4, 0.1, 0.0), line_path())
     assert "low_speed" in out.guard and math.isfinite(out.steering_rate) and out.drive_velocity == 0.0
     out = make_strategy(NAME, 1.0).safe_command(0.0, (0.0, RADIUS, 0.3, 0.0), circle_path())
     assert "curvature_centre" in out.guard and math.isfinite(out.steering_rate)
@@ -133,6 +126,6 @@ def test_a_steering_angle_beyond_the_law_range_does_not_kick():
     """phi near pi/2 (a lagging actuator): the rate term uses phi clipped to max_steering_angle."""
     ell = 1.0
     s = make_strategy(NAME, ell)
-    out = s.command(0.0, (2.0, 0.0, 0.0, 1.55), straight_path())
+    out = s.command(0.0, (2.0, 0.0, 0.0, 1.55), line_path())
     assert out.diagnostics["theta_e_rate"] == pytest.approx(math.tan(s.gains.max_steering_angle) / ell, rel=1e-9)
     assert abs(out.diagnostics["feedback"]) < 0.01

@@ -11,27 +11,20 @@ import numpy as np
 import pytest
 
 from car_control.reference.kinds import ReferenceKind
-from car_control.reference.path import PathSequence, SampledPath
+from car_control.reference.path import PathSequence
 from car_control.strategies import make_strategy
 from car_control.strategies._mpc_qp import QpSolution, QpWeights, SteeringQp, jacobians, step
 from car_tools.headless import simulate
 from car_tools.scenario import load_scenario
-from closed_loop_helpers import closed_loop
+from closed_loop_helpers import circle_path, closed_loop, line_path
 
 NAME = "mpc"
 RADIUS = 3.0  # m
 WHEELBASE = 1.0  # m
 
 
-def straight_path():
-    xs = np.linspace(-5.0, 40.0, 451)
-    return SampledPath.from_points(xs, np.zeros_like(xs))
 
 
-def circle_path(radius=RADIUS):
-    """Counter-clockwise circle around (0, radius) through the origin, heading 0 there."""
-    a = np.linspace(0.0, 2 * math.pi, int(2 * math.pi * radius / 0.05) + 1)
-    return SampledPath.from_points(radius * np.sin(a), radius * (1 - np.cos(a)))
 
 
 def plan_of(law) -> np.ndarray:
@@ -89,7 +82,7 @@ def test_the_jacobians_match_finite_differences():
 @pytest.mark.parametrize("speed", [1.0, -1.0])
 def test_on_a_straight_line_with_zero_error_the_plan_is_straight(linearization, speed):
     law = make_strategy(NAME, WHEELBASE, {"path_speed": speed, "linearization": linearization})
-    out = law.command(0.0, (1.0, 0.0, 0.0, 0.0), straight_path())
+    out = law.command(0.0, (1.0, 0.0, 0.0, 0.0), line_path())
     assert law._last.ok and law._last.status == "solved"
     assert np.max(np.abs(plan_of(law))) < 1e-7
     assert out.drive_velocity == speed

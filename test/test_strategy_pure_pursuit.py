@@ -9,26 +9,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from car_control.reference.kinds import ReferenceKind
-from car_control.reference.path import SampledPath
 from car_control.strategies import make_strategy
 from car_control.strategies.pure_pursuit import carrot_curvature, regulated_speed
 from car_tools.headless import simulate
 from car_tools.scenario import load_scenario
-from closed_loop_helpers import closed_loop
+from closed_loop_helpers import circle_path, closed_loop, line_path
 
 NAME = "pure_pursuit"
 PERIOD = 0.005  # s
 
 
-def circle_path(radius=3.0, cx=0.0, cy=0.0):
-    """Counter-clockwise circle of ``radius`` (m) around (cx, cy), starting at its lowest point."""
-    a = np.linspace(-math.pi / 2, 1.5 * math.pi, int(2 * math.pi * radius / 0.05) + 1)
-    return SampledPath.from_points(cx + radius * np.cos(a), cy + radius * np.sin(a))
 
 
-def line_path():
-    xs = np.linspace(-20.0, 40.0, 601)
-    return SampledPath.from_points(xs, np.zeros_like(xs))
 
 
 def test_declares_path_rear_axle_and_usual_defaults():
@@ -74,7 +66,7 @@ def test_regulated_speed_closed_form():
 @pytest.mark.parametrize("speed", [1.0, -1.0])
 def test_steady_state_on_a_circle_is_atan_l_over_r(speed):
     radius, wheelbase = 3.0, 1.0
-    path = circle_path(radius)
+    path = circle_path(radius, cy=0.0)
     heading = 0.0  # at (0, -R) the tangent of the counter-clockwise circle is +x, backwards too
     start = (0.0, -radius, heading, math.atan(wheelbase / radius))
     log = closed_loop(make_strategy(NAME, wheelbase, {"path_speed": speed}), wheelbase, start, path, 10.0, PERIOD)
@@ -87,7 +79,7 @@ def test_steady_state_on_a_circle_is_atan_l_over_r(speed):
 
 @pytest.mark.parametrize("speed", [1.0, -1.0])
 def test_lateral_error_on_a_straight_line_decays(speed):
-    path = line_path()
+    path = line_path(-20.0)
     log = closed_loop(make_strategy(NAME, 1.0, {"path_speed": speed}), 1.0, (0.0, 0.8, 0.0, 0.0), path, 25.0, PERIOD)
     d = np.array([abs(out.diagnostics["d"]) for _, _, out in log])
     t = np.array([t for t, _, _ in log])
@@ -99,7 +91,7 @@ def test_lateral_error_on_a_straight_line_decays(speed):
 
 def test_regulated_speed_on_a_tight_circle():
     radius = 0.5
-    path = circle_path(radius)
+    path = circle_path(radius, cy=0.0)
     start = (0.0, -radius, 0.0, math.atan(1.0 / radius) * 0.5)
     gains = {"regulate_speed": 1, "lookahead_min": 0.3, "lookahead_gain": 0.0, "max_steering_angle": 1.4}
     log = closed_loop(make_strategy(NAME, 0.3, gains), 0.3, start, path, 8.0, PERIOD)

@@ -8,26 +8,19 @@ import numpy as np
 import pytest
 
 from car_control.reference.kinds import ReferenceKind
-from car_control.reference.path import SampledPath
 from car_control.strategies import make_strategy
 from car_control.strategies._steering import SERVO_GAIN
 from car_control.strategies.rear_wheel_feedback import sinc
 from car_tools.headless import simulate
 from car_tools.scenario import load_scenario
-from closed_loop_helpers import closed_loop
+from closed_loop_helpers import circle_path, closed_loop, line_path
 
 NAME = "rear_wheel_feedback"
 RADIUS = 3.0  # m
 
 
-def straight_path():
-    xs = np.linspace(-5.0, 40.0, 451)
-    return SampledPath.from_points(xs, np.zeros_like(xs))
 
 
-def circle_path(radius=RADIUS):
-    a = np.linspace(0.0, 2 * math.pi, int(2 * math.pi * radius / 0.05) + 1)
-    return SampledPath.from_points(radius * np.sin(a), radius * (1 - np.cos(a)))
 
 
 def test_declares_rear_axle_path_and_paden_defaults():
@@ -54,7 +47,7 @@ def test_sinc_is_one_at_zero_and_continuous():
 def test_the_law_on_a_straight_line(speed, e, theta_e, phi):
     """kappa = 0: omega / v = -k_theta sign(v) theta_e - k_e sinc(theta_e) e, phi_des = atan(l omega / v)."""
     ell, k_theta, k_e = 0.8, 1.0, 0.5
-    out = make_strategy(NAME, ell, {"speed": speed}).command(0.0, (2.0, e, theta_e, phi), straight_path())
+    out = make_strategy(NAME, ell, {"speed": speed}).command(0.0, (2.0, e, theta_e, phi), line_path())
     curvature = -k_theta * math.copysign(1.0, speed) * theta_e - k_e * sinc(theta_e) * e
     omega = speed * curvature
     phi_des = math.atan(ell * omega / speed)
@@ -79,7 +72,7 @@ def test_steady_state_on_the_circle(speed):
 
 @pytest.mark.parametrize("speed", [1.0, -1.0])
 def test_an_offset_on_a_straight_line_decays_forwards_and_backwards(speed):
-    path = straight_path()
+    path = line_path()
     start = (15.0, 0.6, 0.2, 0.0)
     log = closed_loop(make_strategy(NAME, 1.0, {"speed": speed}), 1.0, start, path, 14.0, 0.002)
     x_end, y_end, theta_end, _ = log.final_state
@@ -96,7 +89,7 @@ def test_the_centre_of_curvature_is_guarded_and_finite():
 
 
 def test_zero_speed_does_not_divide():
-    out = make_strategy(NAME, 1.0, {"speed": 0.0}).command(0.0, (2.0, 0.4, 0.1, 0.0), straight_path())
+    out = make_strategy(NAME, 1.0, {"speed": 0.0}).command(0.0, (2.0, 0.4, 0.1, 0.0), line_path())
     assert out.drive_velocity == 0.0 and math.isfinite(out.steering_rate)
 
 

@@ -9,25 +9,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from car_control.reference.kinds import ReferenceKind
-from car_control.reference.path import SampledPath
 from car_control.strategies import make_strategy
 from car_control.strategies.stanley import stanley_steering
 from car_tools.headless import simulate
 from car_tools.scenario import load_scenario
-from closed_loop_helpers import closed_loop
+from closed_loop_helpers import circle_path, closed_loop, line_path
 
 NAME = "stanley"
 PERIOD = 0.005  # s
 
 
-def circle_path(radius=3.0, cx=0.0, cy=0.0):
-    a = np.linspace(-math.pi / 2, 1.5 * math.pi, int(2 * math.pi * radius / 0.05) + 1)
-    return SampledPath.from_points(cx + radius * np.cos(a), cy + radius * np.sin(a))
 
 
-def line_path():
-    xs = np.linspace(-20.0, 40.0, 601)
-    return SampledPath.from_points(xs, np.zeros_like(xs))
 
 
 def front(state, wheelbase):
@@ -59,16 +52,16 @@ def test_steering_law_closed_form():
 
 def test_the_law_sees_the_front_axle_error():
     s = make_strategy(NAME, 2.0)
-    out = s.safe_command(0.0, (0.0, 0.3, 0.0, 0.0), line_path())
+    out = s.safe_command(0.0, (0.0, 0.3, 0.0, 0.0), line_path(-20.0))
     assert out.diagnostics["d"] == pytest.approx(0.3, abs=1e-9)
     assert out.diagnostics["delta"] == pytest.approx(-math.atan(0.5 * 0.3 / 2.0), abs=1e-9)
-    tilted = s.safe_command(0.0, (0.0, 0.0, 0.1, 0.0), line_path())  # front axle at 2 sin(0.1) left
+    tilted = s.safe_command(0.0, (0.0, 0.0, 0.1, 0.0), line_path(-20.0))  # front axle at 2 sin(0.1) left
     assert tilted.diagnostics["d"] == pytest.approx(2.0 * math.sin(0.1), abs=1e-9)
 
 
 def test_steady_state_on_a_circle_front_axle_on_it_rear_axle_inside():
     radius, wheelbase = 3.0, 1.0
-    path = circle_path(radius)
+    path = circle_path(radius, cy=0.0)
     phi = math.asin(wheelbase / radius)
     rear_radius = math.sqrt(radius ** 2 - wheelbase ** 2)
     start = (0.0, -radius, 0.0, 0.0)  # the rear axle on the circle: the front axle 0.16 m outside
@@ -87,7 +80,8 @@ def test_cross_track_error_on_a_line_follows_hoffmanns_error_dynamics():
     # v_f = v / cos(delta) (Hoffmann et al. 2007, with the rear-drive model (4)); the servo lag is small.
     wheelbase, k, k_soft, v = 1.0, 0.5, 1.0, 1.0
     e0 = 0.2
-    log = closed_loop(make_strategy(NAME, wheelbase), wheelbase, (-wheelbase, e0, 0.0, 0.0), line_path(), 12.0, PERIOD)
+    log = closed_loop(make_strategy(NAME, wheelbase), wheelbase, (-wheelbase, e0, 0.0, 0.0), line_path(-20.0), 12.0,
+                      PERIOD)
 
     def rhs(e):
         a = math.atan(k * e / (k_soft + v))
