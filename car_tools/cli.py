@@ -20,6 +20,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("car_tools.bench", "benchmark the lockstep loop, real-time mode and a bare rclpy ping-pong"),
     "report": ("car_tools.report_cmd", "metrics and figures of a run, from its output folder or a bag"),
     "compare": ("car_tools.compare", "one table (errors, convergence, effort, saturation) and figures of runs"),
+    "sweep": ("car_tools.sweep", "Monte Carlo of headless runs: strategies x tasks x non-idealities x seeds"),
     "play": ("car_bag.player", "replay a bag onto its topics"),
     "bag": ("car_bag.cli", "inspect, export or recover bags (info | export | recover)"),
 }
