@@ -261,7 +261,8 @@ def _heat_map(path: Path, task: str, strats: list[str], conds: list[str],
 
 # -- the subcommand -------------------------------------------------------------------------------
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("spec", help="sweep file (YAML, see car_tools/sweep_spec.py), e.g. config/sweeps/benchmark.yaml")
+    parser.add_argument("spec", help="sweep file (YAML, see car_tools/sweep_spec.py), "
+                                     "e.g. config/sweeps/benchmark.yaml")
     parser.add_argument("--out", type=Path, required=True, help="output folder (runs.csv, scenarios/, summary.md)")
     parser.add_argument("--limit", type=int, default=None, help="run only the first N runs of the sweep")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")

@@ -240,6 +240,7 @@ def expand(spec: Any) -> Sweep:
     runs: list[Run] = []
     seen_tasks: set[str] = set()
     ids: dict[str, str] = {}
+    checked: set[str] = set()
     for i, task_spec in enumerate(tasks):
         task = _mapping(task_spec, f"tasks[{i}]", TASK_KEYS)
         tname = _word(task.get("name"), f"tasks[{i}]")
@@ -296,7 +297,7 @@ def expand(spec: Any) -> Sweep:
                     data["initial_state"] = q0
                     try:
                         data = apply_overrides(data, [*sets, f"vehicle.noise.seed={seed}"])
-                        parse_scenario(data)
+                        _check_run(data, checked)
                     except ValueError as exc:
                         raise _err(rwhere, exc) from None
                     data = json.loads(json.dumps(data))  # plain lists / dicts, as YAML writes them
@@ -307,6 +308,29 @@ def expand(spec: Any) -> Sweep:
                     runs.append(Run(rid, tname, sname, parsed.strategy.name, ni, level, seed, values, off,
                                     success, kind, data))
     return Sweep(str(top.get("description", "")), runs, varied_keys)
+
+
+def _check_run(data: Mapping[str, Any], checked: set[str]) -> None:
+    """:func:`car_tools.scenario.parse_scenario`'s checks of ``data``; the reference (the costly part:
+    built and bounded) only once per distinct reference, wheelbase, period and duration."""
+    from car_common.bounds import DEFAULT_BOUNDS
+    from car_sim.vehicle import initial_state_problem
+    from car_tools.scenario import _vehicle, parse_scenario
+    from car_tools.scenario_check import check_scenario_data
+
+    clean = check_scenario_data(data)
+    key = json.dumps([clean["reference"], clean["vehicle"]["wheelbase"], clean["strategy"].get("wheelbase"),
+                      clean["control_period"], clean["duration"]], sort_keys=True, default=str)
+    if key not in checked:
+        parse_scenario(data)
+        checked.add(key)
+        return
+    if NAME_PATTERN.fullmatch(str(clean.get("name", ""))) is None:
+        raise ValueError(f"scenario: name must be a file name, got {clean.get('name')!r}")
+    _vehicle(clean["vehicle"])
+    problem = initial_state_problem(DEFAULT_BOUNDS, clean["initial_state"])
+    if problem:
+        raise ValueError(f"scenario: {' '.join(str(problem).split())}")
 
 
 def load_sweep(path: str | Path) -> Sweep:
