@@ -7,7 +7,8 @@ it exactly), run in-process by the headless loop (:func:`car_tools.headless.simu
 are :mod:`car_tools.compare`'s (at the strategy's steered point; RMS / max over the success window
 ``after``; time to converge below the success threshold). A second call skips the run ids already
 in ``runs.csv`` (resume). Then ``DIR/summary.md`` (per task: strategies x conditions, success rate,
-median and worst error, the winner of each condition) and ``DIR/success_<task>.png``.
+median and worst error, the winner of each condition), ``DIR/success_<task>.png`` (success heat map)
+and ``DIR/errors_<task>.png`` (error distribution per strategy).
 """
 from __future__ import annotations
 
@@ -226,6 +227,9 @@ def write_summary(out: Path, rows: Sequence[Mapping[str, str]], sweep: Sweep, wa
             winners.append(min(cand)[2] if cand else "")
         lines += ["| **winner** | " + " | ".join(winners) + " |", ""]
         paths.append(_heat_map(out / f"success_{task}.png", task, strats, conds, cells))
+        errors = {st: [_float(r.get(m, "")) for r in rows if r["task"] == task and r["strategy"] == st]
+                  for st in strats}
+        paths.append(_error_plot(out / f"errors_{task}.png", task, m, thr, errors))
     md = out / SUMMARY_MD
     md.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return [md, *paths]
@@ -243,7 +247,7 @@ def _heat_map(path: Path, task: str, strats: list[str], conds: list[str],
         for j, c in enumerate(conds):
             if (s, c) in cells:
                 grid[i, j] = cells[(s, c)]["success_rate"]
-    fig = Figure(figsize=(1.2 + 0.9 * len(conds), 1.0 + 0.45 * len(strats)), dpi=100)
+    fig = Figure(figsize=(max(5.0, 1.2 + 0.9 * len(conds)), 1.6 + 0.45 * len(strats)), dpi=100)
     ax = fig.subplots()
     im = ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto")
     ax.set_xticks(range(len(conds)), conds, rotation=45, ha="right", fontsize=7)
@@ -254,6 +258,33 @@ def _heat_map(path: Path, task: str, strats: list[str], conds: list[str],
                 ax.text(j, i, f"{100 * grid[i, j]:.0f}", ha="center", va="center", fontsize=7)
     fig.colorbar(im, ax=ax, label="success rate")
     ax.set_title(f"{task}: success rate")
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
+def _error_plot(path: Path, task: str, metric: str, threshold: float, errors: Mapping[str, list[float]]) -> Path:
+    """The distribution of the success metric per strategy (all conditions and seeds; a failed or
+    non-finite run is drawn at the top), log scale, with the success threshold."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    names = list(errors)
+    finite = [e for v in errors.values() for e in v if math.isfinite(e) and e > 0]
+    top = max(finite) * 2 if finite else 1.0
+    data = [np.clip([e if math.isfinite(e) else top for e in errors[s]] or [top], 1e-12, top) for s in names]
+    fig = Figure(figsize=(max(5.0, 1.5 + 0.8 * len(names)), 4.0), dpi=100)
+    ax = fig.subplots()
+    ax.boxplot(data, whis=(0, 100))
+    ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right", fontsize=7)
+    ax.set_yscale("log")
+    ax.axhline(threshold, color="k", ls=":", lw=0.8, label=f"success threshold {threshold:g} m")
+    ax.set_ylabel(f"{metric} (m)")
+    ax.set_title(f"{task}: {metric} over all conditions and seeds")
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
     return path
