@@ -3,10 +3,11 @@
 The sweep file and its expansion: :mod:`car_tools.sweep_spec`. Each run's full scenario is written
 to ``DIR/scenarios/<run_id>.yaml`` (``car run DIR/scenarios/<run_id>.yaml --headless`` reproduces
 it exactly), run in-process by the headless loop (:func:`car_tools.headless.simulate`) in
-``--workers`` processes, and one row per finished run is appended to ``DIR/runs.csv``. The errors
-are :mod:`car_tools.compare`'s (at the strategy's steered point; RMS / max over the success window
-``after``; time to converge below the success threshold). A second call skips the run ids already
-in ``runs.csv`` (resume). Then ``DIR/summary.md`` (per task: strategies x conditions, success rate,
+``--workers`` processes, and one row per finished run is appended to ``DIR/runs.csv`` (sorted in the
+sweep's order at the end; ``loop_seconds`` is the one wall-time column). The errors are
+:mod:`car_tools.compare`'s (at the strategy's steered point; RMS / max over the success window
+``after``; time to converge below the success threshold). A second call skips the run ids already in
+``runs.csv`` (resume). Then ``DIR/summary.md`` (per task: strategies x conditions, success rate,
 median and worst error, the winner of each condition), ``DIR/success_<task>.png`` (success heat map)
 and ``DIR/errors_<task>.png`` (error distribution per strategy).
 """
@@ -154,7 +155,21 @@ def run_sweep(sweep: Sweep, out: Path, limit: int | None = None, workers: int = 
             if pool is not None:
                 pool.terminate()
                 pool.join()
+    sort_rows(csv_path, [r.run_id for r in sweep.runs], cols)
     return len(todo), len(runs) - len(todo), time.perf_counter() - start
+
+
+def sort_rows(path: Path, order: Sequence[str], cols: Sequence[str]) -> None:
+    """Rewrite ``runs.csv`` in the sweep's run order (workers finish in any order), atomically."""
+    rank = {rid: i for i, rid in enumerate(order)}
+    rows = read_rows(path)
+    rows.sort(key=lambda r: rank.get(r.get("run_id", ""), len(rank)))
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(cols), extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(path)
 
 
 def _bar(total: int, enabled: bool) -> Any:
