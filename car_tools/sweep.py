@@ -14,7 +14,9 @@ and ``DIR/errors_<task>.png`` (error distribution per strategy).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import io
 import math
 import sys
 import time
@@ -50,7 +52,8 @@ def evaluate(run: Run, scenario_file: str) -> dict[str, Any]:
     try:
         scenario = parse_scenario(dict(run.scenario))
         reference = build_run_reference(scenario)
-        arrays, guards, _, loop_s = simulate(scenario)
+        with contextlib.redirect_stderr(io.StringIO()):  # the loop's saturation notes: saturated_fraction
+            arrays, guards, _, loop_s = simulate(scenario)
         arrays = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
         error, _ = error_signal(arrays, run.kind, reference, scenario.vehicle.wheelbase,
                                 steered_point_of(scenario.strategy.name))
