@@ -5,7 +5,9 @@ description: >-
   non-ideality at two levels, one at a time, 6 seeds (start offsets up to 0.1 m / 0.1 rad, noise
   seed). Runs are SHORTER than the shipped scenarios to keep the sweep affordable: tracking 15 s
   (sinusoid 10 s), path following 20 s, parking 30 s (the park_* scenarios run 60 s), so a success
-  here is "converged within that time". 19 task x strategy pairs x 9 conditions x 6 seeds = 1026 runs.
+  here is "converged within that time". 19 task x strategy pairs x 9 conditions x 6 seeds = 1026 runs,
+  16.8 million control steps. Measured with the scalar headless runner, --workers 2, on the 2-core
+  machine shared with other jobs: about 21 min (1026 runs; --limit 40 took 38 s).
 tasks:
   - name: circle
     scenario: fig12_dynfl_circle
