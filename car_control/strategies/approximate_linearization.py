@@ -23,7 +23,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from car_control.chained import chained_inputs_to_car, guarded_chained_state
+import numpy as np
+
+from car_control.chained import STEERING_MARGIN, chained_inputs_to_car, guarded_chained_state
 from car_control.reference.flat_output import car_reference, chained_reference, tracking_errors
 from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
@@ -97,6 +99,57 @@ class ApproximateLinearization(Strategy):
         diagnostics.update({"e1": e1, "e2": e2, "e3": e3, "e4": e4, "u1": u1, "u2": u2,
                             "u_d1": ud1, "u_d2": ud2, "v_d1": car_ref.v1, "v_d2": car_ref.v2})
         return StrategyOutput(v1, v2, diagnostics, guard=" ".join(guards))
+
+    def batch_command(self, t: float, states: np.ndarray, references: Any) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics).
+
+        ``states`` is ``[N, 4]``; ``references`` one trajectory per run (a sequence of length N; runs
+        holding the same object share one sample). The law has no internal state, so runs need no
+        reset. Returns ``(v1[N], v2[N])`` before the input guard (see :mod:`car_tools.batch_run`).
+        """
+        g = self.gains
+        wheelbase = self.wheelbase
+        n = len(states)
+        ref = np.empty((n, 6))
+        cache: dict[int, tuple[float, ...]] = {}
+        for i, reference in enumerate(references):
+            row = cache.get(id(reference))
+            if row is None:
+                r = chained_reference(reference.sample(t), wheelbase)
+                row = cache[id(reference)] = (r.x1, r.x2, r.x3, r.x4, r.u1, r.u2)
+            ref[i] = row
+        x, y, theta, phi = states[:, 0], states[:, 1], states[:, 2], states[:, 3]
+        # clamp_heading_for_chained
+        m = g.chained_margin
+        c = np.cos(theta)
+        moved = ~(np.abs(c) >= m)
+        if moved.any():
+            sgn = np.where(np.sin(theta) >= 0, 1.0, -1.0)
+            theta_m = np.arctan2(sgn * math.sqrt(1.0 - m * m), np.where(c >= 0, m, -m))
+            theta = np.where(moved, theta_m, theta)
+        # clamp_steering
+        limit = 0.5 * math.pi - STEERING_MARGIN
+        phi = np.where(np.abs(phi) <= limit, phi, np.copysign(limit, phi))
+        # to_chained (8)
+        c = np.cos(theta)
+        x1, x2, x3, x4 = x, np.tan(phi) / (wheelbase * c * c * c), np.tan(theta), y
+        e1, e2, e3, e4 = ref[:, 0] - x1, ref[:, 1] - x2, ref[:, 2] - x3, ref[:, 3] - x4
+        ud1, ud2 = ref[:, 4], ref[:, 5]
+        k1, k2, k3, k4 = self._k
+        u1 = ud1 + k1 * e1                                                   # (28)
+        if g.variant == "input_scaled":                                      # (30)
+            a = g.alpha
+            s = np.abs(ud1)
+            u2 = ud2 + 3.0 * a * s * e2 + 3.0 * a * a * ud1 * e3 + a * a * a * s * e4
+        else:                                                                # (29)
+            mr = g.min_reference_speed
+            u = np.where(np.abs(ud1) < mr, np.where(ud1 != 0.0, np.copysign(mr, ud1), mr), ud1)
+            u2 = ud2 + k2 * e2 + k3 / u * e3 + k4 / (u * u) * e4
+        # chained_inputs_to_car (9)
+        sp, cp = np.sin(phi), np.cos(phi)
+        v1 = u1 / c
+        v2 = -3.0 * np.sin(theta) * sp * sp * u1 / (wheelbase * c * c) + wheelbase * c * c * c * cp * cp * u2
+        return v1, v2
 
 
 STRATEGY = ApproximateLinearization

@@ -1,0 +1,193 @@
+"""N simulated cars advanced in lockstep with numpy (pure, no ROS): the batch twin of
+:class:`car_sim.vehicle.Vehicle`.
+
+Same model (eq. (4), rear drive), same zero-order hold, same integration (:func:`car_sim.integrate.integrate`:
+the exact arc of :func:`car_sim.integrate.rear_drive_arc` when v2 == 0, else ``substeps`` RK4 steps), same
+guards (steering-angle limit, non-finite state, workspace edge), evaluated elementwise over runs with the
+same floating-point operation order as the scalar code. numpy's sin/cos/tan may differ from libm's in
+the last bit, so the batch equals the scalar run to rounding (tests: final states to 1e-9), not bitwise.
+
+Supported per-run actuator options (elementwise): ``speed_limit``, ``steering_rate_limit``,
+``steering_angle_limit``, ``drive_dead_zone``, ``steering_dead_zone``, ``understeer_gradient`` and
+``command_delay`` (a ring buffer of held commands per run). Not supported (``unsupported_reason``
+names them, and :mod:`car_tools.batch_run` then runs the scenario with the scalar runner):
+steering lag, backlash, any sensing noise / bias / quantisation (the scalar RNG is a per-run
+``random.Random``; it could be matched bitwise by drawing from per-run generators in the same
+order, but that is a Python loop per run and step), and models other than ``rear_drive``.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from car_common.bounds import DEFAULT_BOUNDS, Bounds
+from car_sim.actuators import GRAVITY
+from car_sim.vehicle import PHYSICAL_STEERING_LIMIT, VehicleConfig, initial_state_problem
+
+
+def unsupported_reason(config: VehicleConfig) -> str:
+    """'' when :class:`BatchVehicle` simulates ``config`` as :class:`Vehicle` does, else why not."""
+    a, n = config.actuators, config.noise
+    if config.model != "rear_drive":
+        return f"model {config.model}"
+    if a.steering_time_constant > 0:
+        return "steering_time_constant"
+    if a.steering_backlash > 0:
+        return "steering_backlash"
+    if (n.position_std or n.heading_std or n.steering_std or n.x_bias or n.y_bias or n.heading_bias
+            or n.steering_bias or n.position_resolution or n.heading_resolution or n.steering_resolution):
+        return "sensing noise, bias or quantisation"
+    return ""
+
+
+class BatchVehicle:
+    """N cars (states ``[N, 4]``: x m, y m, theta rad, phi rad) stepped together under held commands.
+
+    All runs share ``period`` (s) and ``substeps``; every other supported option may differ per run.
+    """
+
+    def __init__(self, configs: Sequence[VehicleConfig], initial_states: Sequence[Sequence[float]],
+                 bounds: Bounds = DEFAULT_BOUNDS):
+        if len(configs) != len(initial_states) or not configs:
+            raise ValueError("need one vehicle config per initial state, at least one")
+        for c, s in zip(configs, initial_states):
+            c.validate()
+            why = unsupported_reason(c)
+            if why:
+                raise ValueError(f"BatchVehicle cannot simulate {why}")
+            problem = initial_state_problem(bounds, s)
+            if len(s) != 4 or not all(math.isfinite(v) for v in s) or problem:
+                raise ValueError(problem or f"initial_state must be 4 finite numbers, got {s!r}")
+        substeps = {c.substeps for c in configs}
+        if len(substeps) != 1:
+            raise ValueError(f"runs of one batch must share substeps, got {sorted(substeps)}")
+        self.substeps = substeps.pop()
+        self.bounds = bounds
+        col = lambda f: np.array([f(c) for c in configs], dtype=float)  # noqa: E731
+        self.wheelbase = col(lambda c: c.wheelbase)
+        self.speed_limit = col(lambda c: c.actuators.speed_limit)
+        self.rate_limit = np.minimum(col(lambda c: c.actuators.steering_rate_limit), bounds.max_steering_rate)
+        self.angle_limit = np.minimum(np.minimum(col(lambda c: c.actuators.steering_angle_limit),
+                                                 PHYSICAL_STEERING_LIMIT), bounds.max_steering_angle)
+        self.drive_dead_zone = col(lambda c: c.actuators.drive_dead_zone)
+        self.steering_dead_zone = col(lambda c: c.actuators.steering_dead_zone)
+        self.understeer = col(lambda c: c.actuators.understeer_gradient)
+        self.command_delay = col(lambda c: c.actuators.command_delay)
+        self.state = np.array(initial_states, dtype=float).reshape(len(configs), 4)
+        self.n = len(configs)
+        self._delay_steps: np.ndarray | None = None
+        self.guards = {"steering_singularity": np.zeros(self.n, dtype=np.int64),
+                       "steering_angle_bound": np.zeros(self.n, dtype=np.int64),
+                       "non_finite_state": np.zeros(self.n, dtype=np.int64),
+                       "workspace_bound": np.zeros(self.n, dtype=np.int64)}
+
+    # -- actuator chain (Vehicle._delayed, step) ----------------------------------------------
+    def _delayed(self, v1: np.ndarray, v2: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+        """The commands after each run's transport delay (a STOP until the line has filled)."""
+        if self._delay_steps is None:
+            self._delay_steps = np.rint(self.command_delay / period).astype(np.int64)
+            # Python's round() is half-to-even like np.rint, so the steps agree with Vehicle._delayed.
+            depth = int(self._delay_steps.max(initial=0))
+            self._line = np.zeros((depth + 1, self.n, 2))
+            self._count = 0
+        steps = self._delay_steps
+        if not steps.any():
+            return v1, v2
+        depth = self._line.shape[0]
+        k = self._count
+        self._line[k % depth, :, 0] = v1
+        self._line[k % depth, :, 1] = v2
+        self._count = k + 1
+        # Run i returns the command appended steps_i calls ago, or STOP while fewer were appended.
+        idx = (k - steps) % depth
+        out = self._line[idx, np.arange(self.n)]
+        ready = k >= steps
+        d1 = np.where(ready, out[:, 0], 0.0)
+        d2 = np.where(ready, out[:, 1], 0.0)
+        none = steps == 0
+        return np.where(none, v1, d1), np.where(none, v2, d2)
+
+    def step(self, v1_cmd: np.ndarray, v2_cmd: np.ndarray, period: float) -> np.ndarray:
+        """Advance every run by ``period`` (s) under its held command (v1 m/s, v2 rad/s)."""
+        v1_cmd, v2_cmd = self._delayed(np.asarray(v1_cmd, dtype=float), np.asarray(v2_cmd, dtype=float), period)
+        v1 = np.maximum(-self.speed_limit, np.minimum(self.speed_limit, v1_cmd))
+        v1 = np.where(np.abs(v1) < self.drive_dead_zone, 0.0, v1)
+        v2 = np.where(np.abs(v2_cmd) < self.steering_dead_zone, 0.0, v2_cmd)
+        wheelbase = np.where(self.understeer == 0.0, self.wheelbase,
+                             self.wheelbase + self.understeer * v1 * v1 / GRAVITY)
+        q0 = self.state
+        phi = q0[:, 3]
+        rate = np.maximum(-self.rate_limit, np.minimum(self.rate_limit, v2))      # Vehicle._steering_rate
+        lim = self.angle_limit
+        rate = np.where(((phi >= lim) & (rate > 0)) | ((phi <= -lim) & (rate < 0)), 0.0, rate)
+        q = self._integrate(q0, v1, rate, wheelbase, period)
+        over = np.abs(q[:, 3]) > lim
+        if over.any():
+            self.guards["steering_singularity"] += over & (lim == PHYSICAL_STEERING_LIMIT)
+            self.guards["steering_angle_bound"] += (over & (lim != PHYSICAL_STEERING_LIMIT)
+                                                    & (lim == self.bounds.max_steering_angle))
+            q[:, 3] = np.where(over, np.copysign(lim, q[:, 3]), q[:, 3])
+        bad = ~np.all(np.isfinite(q), axis=1)
+        w = self.bounds.workspace
+        out = ~bad & ((np.abs(q[:, 0]) > w) | (np.abs(q[:, 1]) > w))
+        self.guards["non_finite_state"] += bad
+        self.guards["workspace_bound"] += out
+        keep = bad | out
+        if keep.any():
+            q[keep] = q0[keep]
+        self.state = q
+        return q
+
+    def _integrate(self, q: np.ndarray, v1: np.ndarray, v2: np.ndarray, wheelbase: np.ndarray,
+                   duration: float) -> np.ndarray:
+        """:func:`car_sim.integrate.integrate` per run: the exact arc where v2 == 0, else RK4."""
+        arc = v2 == 0.0
+        out = np.empty_like(q)
+        if arc.any():
+            out[arc] = _arc(q[arc], v1[arc], wheelbase[arc], duration)
+        rk = ~arc
+        if rk.any():
+            qq, a, b, lw = q[rk], v1[rk], v2[rk], wheelbase[rk]
+            h = duration / self.substeps
+            for _ in range(self.substeps):
+                qq = _rk4(qq, a, b, lw, h)
+            out[rk] = qq
+        return out
+
+
+def _f(x: np.ndarray, y: np.ndarray, th: np.ndarray, ph: np.ndarray, v1: np.ndarray, v2: np.ndarray,
+       wheelbase: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (4), :func:`car_sim.models.rear_drive`, elementwise."""
+    return (np.cos(th) * v1, np.sin(th) * v1, np.tan(ph) / wheelbase * v1, v2)
+
+
+def _rk4(q: np.ndarray, v1: np.ndarray, v2: np.ndarray, wheelbase: np.ndarray, h: float) -> np.ndarray:
+    """:func:`car_sim.integrate.rk4_step`, elementwise, in the same operation order."""
+    x, y, th, ph = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    k1 = _f(x, y, th, ph, v1, v2, wheelbase)
+    k2 = _f(x + 0.5 * h * k1[0], y + 0.5 * h * k1[1], th + 0.5 * h * k1[2], ph + 0.5 * h * k1[3], v1, v2, wheelbase)
+    k3 = _f(x + 0.5 * h * k2[0], y + 0.5 * h * k2[1], th + 0.5 * h * k2[2], ph + 0.5 * h * k2[3], v1, v2, wheelbase)
+    k4 = _f(x + h * k3[0], y + h * k3[1], th + h * k3[2], ph + h * k3[3], v1, v2, wheelbase)
+    s = h / 6.0
+    return np.column_stack((x + s * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+                            y + s * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+                            th + s * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]),
+                            ph + s * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])))
+
+
+def _arc(q: np.ndarray, v1: np.ndarray, wheelbase: np.ndarray, h: float) -> np.ndarray:
+    """:func:`car_sim.integrate.rear_drive_arc`, elementwise (both branches, then selected)."""
+    x, y, th, ph = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    w = np.tan(ph) / wheelbase * v1
+    dth = w * h
+    small = np.abs(dth) < 1e-9
+    mid = th + 0.5 * dth
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = v1 / w
+        xa = x + r * (np.sin(th + dth) - np.sin(th))
+        ya = y - r * (np.cos(th + dth) - np.cos(th))
+    xs = x + v1 * h * np.cos(mid)
+    ys = y + v1 * h * np.sin(mid)
+    return np.column_stack((np.where(small, xs, xa), np.where(small, ys, ya), th + dth, ph))
