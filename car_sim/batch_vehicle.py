@@ -144,16 +144,16 @@ class BatchVehicle:
                    duration: float) -> np.ndarray:
         """:func:`car_sim.integrate.integrate` per run: the exact arc where v2 == 0, else RK4."""
         arc = v2 == 0.0
-        out = np.empty_like(q)
-        if arc.any():
-            out[arc] = _arc(q[arc], v1[arc], wheelbase[arc], duration)
-        rk = ~arc
-        if rk.any():
-            qq, a, b, lw = q[rk], v1[rk], v2[rk], wheelbase[rk]
-            h = duration / self.substeps
-            for _ in range(self.substeps):
-                qq = _rk4(qq, a, b, lw, h)
-            out[rk] = qq
+        any_arc = bool(arc.any())
+        if any_arc and bool(arc.all()):
+            return _arc(q, v1, wheelbase, duration)
+        x, y, th, ph = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+        h = duration / self.substeps
+        for _ in range(self.substeps):
+            x, y, th, ph = _rk4(x, y, th, ph, v1, v2, wheelbase, h)
+        out = np.column_stack((x, y, th, ph))
+        if any_arc:   # both branches on every run, each run's own selected (cheaper than masking)
+            out = np.where(arc[:, None], _arc(q, v1, wheelbase, duration), out)
         return out
 
 
@@ -163,18 +163,18 @@ def _f(x: np.ndarray, y: np.ndarray, th: np.ndarray, ph: np.ndarray, v1: np.ndar
     return (np.cos(th) * v1, np.sin(th) * v1, np.tan(ph) / wheelbase * v1, v2)
 
 
-def _rk4(q: np.ndarray, v1: np.ndarray, v2: np.ndarray, wheelbase: np.ndarray, h: float) -> np.ndarray:
+def _rk4(x: np.ndarray, y: np.ndarray, th: np.ndarray, ph: np.ndarray, v1: np.ndarray, v2: np.ndarray,
+         wheelbase: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`car_sim.integrate.rk4_step`, elementwise, in the same operation order."""
-    x, y, th, ph = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
     k1 = _f(x, y, th, ph, v1, v2, wheelbase)
     k2 = _f(x + 0.5 * h * k1[0], y + 0.5 * h * k1[1], th + 0.5 * h * k1[2], ph + 0.5 * h * k1[3], v1, v2, wheelbase)
     k3 = _f(x + 0.5 * h * k2[0], y + 0.5 * h * k2[1], th + 0.5 * h * k2[2], ph + 0.5 * h * k2[3], v1, v2, wheelbase)
     k4 = _f(x + h * k3[0], y + h * k3[1], th + h * k3[2], ph + h * k3[3], v1, v2, wheelbase)
     s = h / 6.0
-    return np.column_stack((x + s * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-                            y + s * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
-                            th + s * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]),
-                            ph + s * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])))
+    return (x + s * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+            y + s * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+            th + s * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]),
+            ph + s * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3]))
 
 
 def _arc(q: np.ndarray, v1: np.ndarray, wheelbase: np.ndarray, h: float) -> np.ndarray:

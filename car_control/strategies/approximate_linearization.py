@@ -109,15 +109,23 @@ class ApproximateLinearization(Strategy):
         """
         g = self.gains
         wheelbase = self.wheelbase
-        n = len(states)
-        ref = np.empty((n, 6))
-        cache: dict[int, tuple[float, ...]] = {}
-        for i, reference in enumerate(references):
-            row = cache.get(id(reference))
-            if row is None:
-                r = chained_reference(reference.sample(t), wheelbase)
-                row = cache[id(reference)] = (r.x1, r.x2, r.x3, r.x4, r.u1, r.u2)
-            ref[i] = row
+        cached = getattr(self, "_batch_refs", None)
+        if cached is None or cached[0] is not references:
+            unique: dict[int, int] = {}
+            objects: list[Any] = []
+            index = np.empty(len(references), dtype=np.int64)
+            for i, reference in enumerate(references):
+                j = unique.setdefault(id(reference), len(objects))
+                if j == len(objects):
+                    objects.append(reference)
+                index[i] = j
+            cached = self._batch_refs = (references, objects, index)
+        _, objects, index = cached
+        rows = []
+        for reference in objects:   # one sample per distinct reference
+            r = chained_reference(reference.sample(t), wheelbase)
+            rows.append((r.x1, r.x2, r.x3, r.x4, r.u1, r.u2))
+        ref = np.array(rows)[index]
         x, y, theta, phi = states[:, 0], states[:, 1], states[:, 2], states[:, 3]
         # clamp_heading_for_chained
         m = g.chained_margin

@@ -1,0 +1,68 @@
+"""Benchmark the batch path: batch steps/s against the scalar headless loop on the same runs.
+
+The runs are ``fig05_approxlin_sinusoid`` (approximate linearisation, ideal car, 1 ms period)
+from start states drawn around the scenario's (seeded), ``--duration`` s each. For each N the batch
+runner (:func:`car_tools.batch_run.run_batch`) advances all N runs in lockstep; the scalar
+runner (:func:`car_tools.headless.simulate`) runs the first ``min(N, --scalar-runs)`` of the
+same runs one by one (its rate does not depend on N: one run after the other). A step is one
+control period of one run. The largest difference of the final states (batch vs scalar, on the
+runs both did) is printed too.
+
+    python benchmarks/bench_batch.py [--sizes 1 10 100 1000] [--duration 1.0] [--scalar-runs 10]
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import io
+import sys
+import time
+
+import numpy as np
+
+from car_tools.batch_run import FINAL_KEYS, run_batch
+from car_tools.headless import simulate
+from car_tools.scenario import load_scenario
+
+
+def scenarios(n: int, duration: float, seed: int = 12) -> list:
+    """``n`` copies of fig05 with start states spread around its own (x +-0.3 m, y, theta +-0.3 rad)."""
+    base = load_scenario("fig05_approxlin_sinusoid", [f"duration={duration!r}"])
+    rng = np.random.default_rng(seed)
+    x0, y0, th0, ph0 = base.initial_state
+    out = []
+    for _ in range(n):
+        dx, dy, dth = rng.uniform(-0.3, 0.3, 3)
+        out.append(dataclasses.replace(base, initial_state=(x0 + float(dx), y0 + float(dy), th0 + float(dth), ph0)))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 10, 100, 1000])
+    ap.add_argument("--duration", type=float, default=1.0, help="sim s per run")
+    ap.add_argument("--scalar-runs", type=int, default=10, help="most runs the scalar loop times per N")
+    args = ap.parse_args(argv)
+    print(f"{'N':>6} {'scalar steps/s':>15} {'batch steps/s':>14} {'speed-up':>9} {'max |diff|':>11}")
+    for n in args.sizes:
+        runs = scenarios(n, args.duration)
+        result = run_batch(runs)
+        batch_rate = result.steps / result.loop_seconds
+        m = min(n, args.scalar_runs)
+        worst = 0.0
+        steps = 0
+        t0 = time.perf_counter()
+        with contextlib.redirect_stderr(io.StringIO()):   # the policy's saturation warnings
+            for i in range(m):
+                arrays, _g, _d, _s = simulate(runs[i])
+                steps += runs[i].steps
+                worst = max(worst, max(abs(float(arrays[k][-1]) - float(result.final[k][i])) for k in FINAL_KEYS))
+        scalar_rate = steps / (time.perf_counter() - t0)
+        print(f"{n:>6} {scalar_rate:>15,.0f} {batch_rate:>14,.0f} {batch_rate / scalar_rate:>8.1f}x {worst:>11.1e}")
+        sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
