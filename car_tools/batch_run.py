@@ -41,6 +41,24 @@ from car_tools.headless import RUN_REFERENCE_TIMEOUT_S, simulate
 from car_tools.scenario import controller_wheelbase
 
 FINAL_KEYS = ("x", "y", "theta", "phi", "v1", "v2")
+#: numpy's AVX-512 tan (numpy 2.x on an AVX-512 CPU) differs from libm's ``math.tan`` in the last bit
+#: for ~0.5% of arguments; sin, cos, arctan2 agree. That is the one source of difference between a
+#: batch and a scalar run: below 1e-13 on a well-conditioned run, but a run near a singularity
+#: (e.g. theta near pi/2 for a chained-form law, saturated for hundreds of steps) amplifies it to
+#: O(1). Started with this environment (it must be set before numpy is imported, e.g. in the sweep's
+#: worker processes) numpy uses its libm-exact code and the batch equals the scalar run bit for bit.
+EXACT_NUMPY_ENV = {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+
+
+def numpy_matches_libm(samples: int = 4096) -> bool:
+    """Whether numpy's sin, cos, tan, arctan2 equal :mod:`math`'s on a fixed probe (then batch runs
+    equal scalar runs bit for bit; see :data:`EXACT_NUMPY_ENV`)."""
+    x = np.random.default_rng(0).uniform(-4.0, 4.0, samples)
+    y = x[::-1]
+    pairs = ((np.sin, math.sin), (np.cos, math.cos), (np.tan, math.tan), (np.arctan, math.atan))
+    if any(not np.array_equal(f(x), np.array([g(v) for v in x])) for f, g in pairs):
+        return False
+    return np.array_equal(np.arctan2(x, y), np.array([math.atan2(a, b) for a, b in zip(x, y)]))
 
 
 @dataclass
