@@ -1,14 +1,15 @@
 """Benchmark the batch path: batch steps/s against the scalar headless loop on the same runs.
 
-The runs are ``fig05_approxlin_sinusoid`` (approximate linearisation, ideal car, 1 ms period)
-from start states drawn around the scenario's (seeded), ``--duration`` s each. For each N the batch
+For each batch-capable law (approximate linearisation on ``fig05_approxlin_sinusoid``, rear-wheel
+feedback on ``path_circle_rear_wheel_feedback``; ideal car, 1 ms period) the runs start from states
+drawn around the scenario's (seeded), ``--duration`` s each. For each N the batch
 runner (:func:`car_tools.batch_run.run_batch`) advances all N runs in lockstep; the scalar
 runner (:func:`car_tools.headless.simulate`) runs the first ``min(N, --scalar-runs)`` of the
 same runs one by one (its rate does not depend on N: one run after the other). A step is one
 control period of one run. The largest difference of the final states (batch vs scalar, on the
 runs both did) is printed too.
 
-    python benchmarks/bench_batch.py [--sizes 1 10 100 1000] [--duration 1.0] [--scalar-runs 10]
+    python benchmarks/bench_batch.py [--sizes 1 10 100 1000] [--duration 1.0] [--scalar-runs 10] [--exact]
 """
 from __future__ import annotations
 
@@ -16,19 +17,24 @@ import argparse
 import contextlib
 import dataclasses
 import io
+import os
 import sys
 import time
 
 import numpy as np
 
-from car_tools.batch_run import FINAL_KEYS, run_batch
+from car_tools.batch_run import EXACT_NUMPY_ENV, FINAL_KEYS, numpy_matches_libm, run_batch
 from car_tools.headless import simulate
 from car_tools.scenario import load_scenario
 
+#: The batch-capable laws and the scenario each is timed on.
+SCENARIOS = {"approximate_linearization": "fig05_approxlin_sinusoid",
+             "rear_wheel_feedback": "path_circle_rear_wheel_feedback"}
 
-def scenarios(n: int, duration: float, seed: int = 12) -> list:
-    """``n`` copies of fig05 with start states spread around its own (x +-0.3 m, y, theta +-0.3 rad)."""
-    base = load_scenario("fig05_approxlin_sinusoid", [f"duration={duration!r}"])
+
+def scenarios(n: int, duration: float, seed: int = 12, name: str = "fig05_approxlin_sinusoid") -> list:
+    """``n`` copies of ``name`` with start states spread around its own (x, y +-0.3 m, theta +-0.3 rad)."""
+    base = load_scenario(name, [f"duration={duration!r}"])
     rng = np.random.default_rng(seed)
     x0, y0, th0, ph0 = base.initial_state
     out = []
@@ -43,10 +49,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 10, 100, 1000])
     ap.add_argument("--duration", type=float, default=1.0, help="sim s per run")
     ap.add_argument("--scalar-runs", type=int, default=10, help="most runs the scalar loop times per N")
+    ap.add_argument("--strategies", nargs="+", default=list(SCENARIOS), choices=list(SCENARIOS))
+    ap.add_argument("--exact", action="store_true",
+                    help="re-run under EXACT_NUMPY_ENV (numpy's libm-exact trigonometry: batch == scalar bitwise)")
     args = ap.parse_args(argv)
+    if args.exact and any(os.environ.get(k) != v for k, v in EXACT_NUMPY_ENV.items()):
+        os.execve(sys.executable, [sys.executable, *sys.argv], dict(os.environ, **EXACT_NUMPY_ENV))
+    print(f"numpy trigonometry equals libm (bitwise batch): {numpy_matches_libm()}")
+    for strategy in args.strategies:
+        print(f"\n{strategy} ({SCENARIOS[strategy]}, {args.duration:g} s per run, 1 ms period)")
+        bench(args, SCENARIOS[strategy])
+    return 0
+
+
+def bench(args: argparse.Namespace, name: str) -> None:
+    """One table: N, scalar and batch steps/s, speed-up, largest final difference."""
     print(f"{'N':>6} {'scalar steps/s':>15} {'batch steps/s':>14} {'speed-up':>9} {'max |diff|':>11}")
     for n in args.sizes:
-        runs = scenarios(n, args.duration)
+        runs = scenarios(n, args.duration, name=name)
         result = run_batch(runs)
         batch_rate = result.steps / result.loop_seconds
         m = min(n, args.scalar_runs)
@@ -61,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
         scalar_rate = steps / (time.perf_counter() - t0)
         print(f"{n:>6} {scalar_rate:>15,.0f} {batch_rate:>14,.0f} {batch_rate / scalar_rate:>8.1f}x {worst:>11.1e}")
         sys.stdout.flush()
-    return 0
+    print("(max |diff| > 1e-9 only without --exact, from starts near the chained singularity theta = pi/2,\n"
+          " where the last-bit differences of numpy's AVX-512 tan/arctan grow; see batch_run.EXACT_NUMPY_ENV)")
 
 
 if __name__ == "__main__":

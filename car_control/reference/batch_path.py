@@ -1,0 +1,186 @@
+"""Projection onto one :class:`~car_control.reference.path.SampledPath` for N positions at once (pure, numpy).
+
+The elementwise twin of :meth:`SampledPath.locate` / :meth:`SampledPath.evaluate` and of
+:class:`car_control.reference.path_coordinates.PathTracker` on a single smooth path: the same
+nearest-node search (whole path without a hint, else within ``search_radius`` m of arc length of
+it, wrapping on a closed path), the same guarded Newton iterations (at most 8, each run stopping
+when its step is below 1e-12 m) and the same Hermite interpolation, in the same operation order,
+so a batch law using it answers as the scalar law does (to numpy's last-bit differences from
+libm, see :data:`car_tools.batch_run.EXACT_NUMPY_ENV`). A :class:`PathSequence` (cusps) is not
+handled here: :class:`BatchPathTracker` refuses it (TypeError) and the batch runner then runs the
+scalar law.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from car_control.reference.path import SampledPath
+
+
+class BatchPath:
+    """The node arrays of one :class:`SampledPath`, as numpy, and its vectorised evaluation."""
+
+    def __init__(self, path: SampledPath):
+        self.path = path
+        self.s = np.asarray(path.s)
+        self.x = np.asarray(path.x)
+        self.y = np.asarray(path.y)
+        self.theta = np.asarray(path.theta)
+        self.c = np.asarray(path.c)
+        self.dc = np.asarray(path.dc)
+        self.ddc = np.asarray(path.ddc)
+        self.closed = path.closed
+        self.length = path.length
+        self.n = len(self.s)
+
+    def normalise(self, s: np.ndarray) -> np.ndarray:
+        """:meth:`SampledPath._normalise`."""
+        if self.closed:
+            return self.s[0] + np.mod(s - self.s[0], self.length)
+        return s
+
+    def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:meth:`SampledPath.evaluate`: (x, y, theta_t, c, c', c'') at arc lengths ``s``."""
+        s = self.normalise(s)
+        S = self.s
+        i = np.minimum(np.maximum(np.searchsorted(S, s, side="right") - 1, 0), self.n - 2)
+        h = S[i + 1] - S[i]
+        t = (s - S[i]) / h
+        t2, t3 = t * t, t * t * t
+        h00, h10, h01, h11 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, -2 * t3 + 3 * t2, t3 - t2
+        th0, th1 = self.theta[i], self.theta[i + 1]
+        x = h00 * self.x[i] + h10 * h * np.cos(th0) + h01 * self.x[i + 1] + h11 * h * np.cos(th1)
+        y = h00 * self.y[i] + h10 * h * np.sin(th0) + h01 * self.y[i + 1] + h11 * h * np.sin(th1)
+        j = i + 1
+        c0, c1, dc0, dc1, ddc0, ddc1 = self.c[i], self.c[j], self.dc[i], self.dc[j], self.ddc[i], self.ddc[j]
+        theta = h00 * th0 + h10 * h * c0 + h01 * th1 + h11 * h * c1
+        c = h00 * c0 + h10 * h * dc0 + h01 * c1 + h11 * h * dc1
+        dc = h00 * dc0 + h10 * h * ddc0 + h01 * dc1 + h11 * h * ddc1
+        ddc = (1.0 - t) * ddc0 + t * ddc1
+        if not self.closed:
+            out = (s < S[0]) | (s > S[-1])
+            if out.any():
+                j = np.where(s < S[0], 0, self.n - 1)
+                th = self.theta[j]
+                ds = s - S[j]
+                x = np.where(out, self.x[j] + ds * np.cos(th), x)
+                y = np.where(out, self.y[j] + ds * np.sin(th), y)
+                theta = np.where(out, th, theta)
+                zero = np.zeros_like(s)
+                c, dc, ddc = np.where(out, zero, c), np.where(out, zero, dc), np.where(out, zero, ddc)
+        return x, y, theta, c, dc, ddc
+
+    def _dist2(self, x: np.ndarray, y: np.ndarray, i: np.ndarray) -> np.ndarray:
+        return (self.x[i] - x) ** 2 + (self.y[i] - y) ** 2
+
+    def _nearest(self, x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Per run, the first node of least distance among nodes ``lo <= i < hi`` (lo < hi)."""
+        width = int(np.max(hi - lo, initial=1))
+        idx = lo[:, None] + np.arange(width)[None, :]
+        valid = idx < hi[:, None]
+        idx = np.minimum(idx, self.n - 1)
+        d2 = (self.x[idx] - x[:, None]) ** 2 + (self.y[idx] - y[:, None]) ** 2
+        d2 = np.where(valid, d2, np.inf)
+        return idx[np.arange(len(x)), np.argmin(d2, axis=1)]
+
+    def locate(self, x: np.ndarray, y: np.ndarray, hint_s: np.ndarray, search_radius: float = 1.0
+               ) -> tuple[np.ndarray, ...]:
+        """:meth:`SampledPath.locate` per run; ``hint_s`` NaN (or non-finite) means no hint."""
+        n, S = self.n, self.s
+        m = len(x)
+        zeros = np.zeros(m, dtype=np.int64)
+        full = np.full(m, n, dtype=np.int64)
+        free = ~np.isfinite(hint_s)
+        i = self._nearest(x, y, zeros, full) if free.all() else None
+        if i is None:
+            hs = self.normalise(np.where(free, S[0], hint_s))
+            if not self.closed:
+                hs = np.minimum(np.maximum(hs, S[0]), S[-1])
+            lo = np.maximum(0, np.searchsorted(S, hs - search_radius, side="left") - 1)
+            hi = np.minimum(n, np.searchsorted(S, hs + search_radius, side="right") + 1)
+            i = self._nearest(x, y, lo, hi)
+            if self.closed:
+                low = hs - search_radius < S[0]
+                if low.any():
+                    a = np.searchsorted(S, hs - search_radius + self.length, side="left")
+                    j = self._nearest(x, y, np.where(low, np.minimum(a, n - 1), 0), np.where(low, full, 1))
+                    i = np.where(low & (self._dist2(x, y, j) < self._dist2(x, y, i)), j, i)
+                high = hs + search_radius > S[-1]
+                if high.any():
+                    b = np.searchsorted(S, hs + search_radius - self.length, side="right")
+                    j = self._nearest(x, y, zeros, np.where(high, np.maximum(b, 1), 1))
+                    i = np.where(high & (self._dist2(x, y, j) < self._dist2(x, y, i)), j, i)
+            if free.any():
+                i = np.where(free, self._nearest(x, y, zeros, full), i)
+        s = S[i]
+        if self.closed:
+            h_prev = np.where(i > 0, S[i] - S[np.maximum(i - 1, 0)], S[-1] - S[-2])
+            h_next = np.where(i < n - 1, S[np.minimum(i + 1, n - 1)] - S[i], S[1] - S[0])
+            lo_s, hi_s = s - h_prev, s + h_next
+        else:
+            lo_s = np.where(i > 0, S[np.maximum(i - 1, 0)], -math.inf)
+            hi_s = np.where(i < n - 1, S[np.minimum(i + 1, n - 1)], math.inf)
+        active = np.ones(m, dtype=bool)
+        for _ in range(8):
+            px, py, th, c, _dc, _ddc = self.evaluate(s)
+            ct, st = np.cos(th), np.sin(th)
+            g = (x - px) * ct + (y - py) * st
+            d = -(x - px) * st + (y - py) * ct
+            e = 1.0 - d * c
+            e = np.where(np.abs(e) > 0.1, e, np.where(e != 0, np.copysign(0.1, e), 0.1))
+            step = g / e
+            s_new = np.minimum(np.maximum(s + step, lo_s), hi_s)
+            converged = np.abs(s_new - s) < 1e-12
+            s = np.where(active, s_new, s)
+            active = active & ~converged
+            if not active.any():
+                break
+        px, py, th, c, dc, ddc = self.evaluate(s)
+        d = -(x - px) * np.sin(th) + (y - py) * np.cos(th)
+        return self.normalise(s), d, th, c, dc, ddc
+
+
+
+class BatchPathTracker:
+    """:class:`car_control.reference.path_coordinates.PathTracker` for N runs on one SampledPath each
+    (the projection hint per run; :meth:`reset` rows start with a whole-path search)."""
+
+    def __init__(self) -> None:
+        self._paths: dict[int, BatchPath] = {}
+        self._key: object | None = None
+        self.hint_s: np.ndarray | None = None
+
+    def reset(self, rows: np.ndarray | None = None) -> None:
+        """Forget the hint of ``rows`` (a boolean mask; None: all)."""
+        if rows is None or self.hint_s is None:
+            self.hint_s = None
+        else:
+            self.hint_s = np.where(rows, np.nan, self.hint_s)
+
+    def coordinates(self, states: np.ndarray, paths) -> tuple[np.ndarray, ...]:
+        """(s, d, theta_p, phi, c, dc, ddc) per run, as :func:`to_path_coordinates` with the hint."""
+        if paths is not self._key:   # a new set of references: every tracker starts afresh
+            self._key = paths
+            self.hint_s = None
+            groups: dict[int, list[int]] = {}
+            for i, p in enumerate(paths):
+                if not isinstance(p, SampledPath):
+                    raise TypeError(f"batch path tracking needs a SampledPath, got {type(p).__name__}")
+                groups.setdefault(id(p), []).append(i)
+                self._paths.setdefault(id(p), BatchPath(p))
+            self._groups = [(self._paths[k], np.asarray(v)) for k, v in groups.items()]
+        m = len(states)
+        if self.hint_s is None:
+            self.hint_s = np.full(m, np.nan)
+        out = [np.empty(m) for _ in range(6)]
+        for path, rows in self._groups:
+            got = path.locate(states[rows, 0], states[rows, 1], self.hint_s[rows])
+            for o, g in zip(out, got):
+                o[rows] = g
+        s, d, theta_t, c, dc, ddc = out
+        theta = states[:, 2]
+        theta_p = np.mod(theta - theta_t + math.pi, 2.0 * math.pi) - math.pi   # wrap_angle
+        self.hint_s = s
+        return s, d, theta_p, states[:, 3], c, dc, ddc
