@@ -161,3 +161,77 @@ def test_chaotic_runs_bitwise_equal_with_exact_numpy_env():
     if not got["exact"]:
         pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
     assert got["diff"] == 0.0
+
+
+def _rwf_runs(starts, duration=1.5, vehicle=None):
+    base = load_scenario("path_circle_rear_wheel_feedback", [f"duration={duration!r}"])
+    if vehicle is not None:
+        base = dataclasses.replace(base, vehicle=vehicle)
+    return [dataclasses.replace(base, initial_state=tuple(float(v) for v in s)) for s in starts]
+
+
+RWF_STARTS = [(0.0, -0.5, 0.0, 0.0), (0.3, -0.2, 0.3, 0.1), (-3.5, 3.0, -1.4, 0.0), (0.0, 6.4, 3.1, -0.2)]
+
+
+@pytest.mark.parametrize("vehicle", [None, VehicleConfig(wheelbase=1.0, actuators=ActuatorOptions(
+    speed_limit=2.0, steering_rate_limit=1.5, steering_angle_limit=0.6, command_delay=0.02,
+    drive_dead_zone=0.01, steering_dead_zone=0.01, understeer_gradient=0.05))], ids=["ideal", "actuators"])
+def test_rear_wheel_feedback_batch_equals_scalar(vehicle):
+    runs = _rwf_runs(RWF_STARTS, vehicle=vehicle)
+    result = run_batch(runs)
+    assert result.mode == ["batch"] * len(runs)
+    for i, run in enumerate(runs):
+        scalar = _scalar_final(run)
+        for k in FINAL_KEYS:
+            assert abs(result.final[k][i] - scalar[k]) <= 1e-9, (i, k, result.final[k][i], scalar[k])
+
+
+def test_rear_wheel_feedback_batch_reset_after_refused_state():
+    """A refused state resets the scalar law (its projection hint): the next state is projected over
+    the whole path. The batch law with batch_reset on the refused row answers the same; without the
+    reset its local search (within 1 m of the old hint) would find the wrong side of the circle."""
+    from car_control.reference.kinds import build_reference_from_spec
+    from car_control.strategies import make_strategy
+    from car_tools.batch_run import _state_ok
+    run = _rwf_runs(RWF_STARTS[:1])[0]
+    path = build_reference_from_spec(run.reference, 1.0, 0.001, 25.0)   # the whole circle: closed
+    assert path.closed
+    bounds = Bounds(workspace=10.0)
+    sequence = [np.array([[0.0, -0.2, 0.0, 0.0], [0.0, -0.2, 0.0, 0.0]]),
+                np.array([[20.0, 0.0, 0.0, 0.0], [0.0, -0.1, 0.0, 0.0]]),      # row 0 refused
+                np.array([[0.1, 6.1, 3.0, 0.0], [0.1, 6.1, 3.0, 0.0]])]        # the far side of the circle
+    batch = make_strategy("rear_wheel_feedback", 1.0, run.strategy.gains)
+    unreset = make_strategy("rear_wheel_feedback", 1.0, run.strategy.gains)
+    scalars = [make_strategy("rear_wheel_feedback", 1.0, run.strategy.gains) for _ in range(2)]
+    refs = [path, path]
+    for states in sequence:
+        ok = _state_ok(bounds, states)
+        v1, v2 = batch.batch_command(0.0, states, refs)
+        _, w2 = unreset.batch_command(0.0, states, refs)
+        batch.batch_reset(~ok)
+        a, b, _nf, _sat = guarded_commands(bounds, ok, v1, v2)
+        for i, strategy in enumerate(scalars):
+            out = strategy.safe_command(0.0, tuple(states[i]), path, bounds)
+            assert (a[i], b[i]) == pytest.approx((out.drive_velocity, out.steering_rate), abs=1e-12)
+    assert abs(w2[0] - b[0]) > 1e-3   # the reset mattered
+
+
+@pytest.mark.parametrize("duration", [25.0, 5.0], ids=["closed", "open"])
+def test_batch_path_locate_equals_sampled_path(duration):
+    """BatchPath.locate against SampledPath.locate on random points, with and without hints
+    (hints near the closed circle's seam s = 0 / L included; beyond an open path's ends too)."""
+    from car_control.reference.batch_path import BatchPath
+    from car_control.reference.kinds import build_reference_from_spec
+    run = _rwf_runs(RWF_STARTS[:1])[0]
+    path = build_reference_from_spec(run.reference, 1.0, 0.001, duration)
+    assert path.closed == (duration > 20)
+    rng = np.random.default_rng(5)
+    m = 400
+    x, y = rng.uniform(-4.5, 4.5, m), rng.uniform(-1.5, 7.5, m)
+    hint = rng.uniform(-1.0, path.length + 1.0, m)
+    hint[:50] = np.nan
+    hint[50:80] = rng.uniform(-0.3, 0.3, 30)
+    got = BatchPath(path).locate(x, y, hint)
+    for i in range(m):
+        want = path.locate(float(x[i]), float(y[i]), None if math.isnan(hint[i]) else float(hint[i]))
+        assert [float(g[i]) for g in got] == pytest.approx(list(want), abs=1e-9), i
