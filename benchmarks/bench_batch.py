@@ -64,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def bench(args: argparse.Namespace, name: str) -> None:
     """One table: N, scalar and batch steps/s, speed-up, largest final difference."""
+    worst_all = 0.0
     print(f"{'N':>6} {'scalar steps/s':>15} {'batch steps/s':>14} {'speed-up':>9} {'max |diff|':>11}")
     for n in args.sizes:
         runs = scenarios(n, args.duration, name=name)
@@ -79,10 +80,12 @@ def bench(args: argparse.Namespace, name: str) -> None:
                 steps += runs[i].steps
                 worst = max(worst, max(abs(float(arrays[k][-1]) - float(result.final[k][i])) for k in FINAL_KEYS))
         scalar_rate = steps / (time.perf_counter() - t0)
+        worst_all = max(worst_all, worst)
         print(f"{n:>6} {scalar_rate:>15,.0f} {batch_rate:>14,.0f} {batch_rate / scalar_rate:>8.1f}x {worst:>11.1e}")
         sys.stdout.flush()
-    print("(max |diff| > 1e-9 only without --exact, from starts near the chained singularity theta = pi/2,\n"
-          " where the last-bit differences of numpy's AVX-512 tan/arctan grow; see batch_run.EXACT_NUMPY_ENV)")
+    if worst_all > 1e-9:
+        print("(max |diff| > 1e-9: runs started near the chained singularity theta = pi/2 amplify the last-bit\n"
+              " differences of numpy's AVX-512 tan/arctan from libm; --exact removes them, see EXACT_NUMPY_ENV)")
 
 
 if __name__ == "__main__":
