@@ -12,8 +12,9 @@ period. The rules of :class:`car_control.command_policy.CommandPolicy` around
 :meth:`car_control.strategies.base.Strategy.safe_command`, vectorised:
 
 - a state beyond the bounds (:func:`car_common.bounds.state_problem`: non-finite, outside the
-  workspace, |phi| > max_steering_angle) gets a zero command (``refused``) and the law is not
-  asked (batch laws are stateless, so the scalar reset has nothing to forget);
+  workspace, |phi| > max_steering_angle) gets a zero command (``refused``); the law's answer for
+  that row is discarded and, if it keeps state per run, ``batch_reset(rows)`` forgets it, as the
+  scalar policy resets the strategy;
 - a trajectory is stale once ``t > end + RUN_REFERENCE_TIMEOUT_S``: zero command (``stale``);
 - a non-finite command becomes a zero command (``non_finite``);
 - a command beyond max_speed / max_steering_rate is clipped to it (``saturated``);
@@ -186,6 +187,7 @@ def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any]
     prev = np.zeros(n)
     correction = np.zeros(n)
     law = strategy.batch_command
+    reset = getattr(strategy, "batch_reset", None)
     for k in range(steps + 1):
         t = k * period_ns * 1e-9
         measured = vehicle.state.copy()
@@ -204,6 +206,8 @@ def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any]
         got["stale"] += ok & ~fresh
         with np.errstate(all="ignore"):
             v1, v2 = law(t, np.where(fresh[:, None], measured, 0.0), refs)
+        if reset is not None and not fresh.all():
+            reset(~fresh)   # the scalar policy resets the law on a refused state
         v1, v2, nonfinite, sat = guarded_commands(bounds, fresh, np.asarray(v1, dtype=float),
                                                   np.asarray(v2, dtype=float))
         got["non_finite"] += nonfinite

@@ -32,6 +32,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from car_control.reference.batch_path import BatchPathTracker
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path_coordinates import PathTracker
 from car_control.strategies._steering import SERVO_GAIN, SERVO_GAIN_DOC, steering_rate_to
@@ -90,6 +93,38 @@ class RearWheelFeedback(Strategy):
             "error_norm": math.hypot(e, theta_e),
         }
         return StrategyOutput(v, v2, diagnostics, guard=guard)
+
+    def batch_command(self, t: float, states: np.ndarray, references: Any) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics).
+
+        ``states`` is ``[N, 4]``, ``references`` one :class:`SampledPath` per run (a PathSequence:
+        TypeError, the runner then uses :meth:`command`). Each run keeps its projection hint as the
+        scalar :class:`PathTracker` does; :meth:`batch_reset` forgets it for refused rows.
+        """
+        g = self.gains
+        v = g.speed
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is None:
+            tracker = self._batch_tracker = BatchPathTracker()
+        _s, e, theta_e, phi, kappa, _dc, _ddc = tracker.coordinates(states, references)
+        margin = 1.0 - kappa * e
+        small = np.abs(margin) < g.min_margin
+        margin = np.where(small, np.where(margin != 0, np.copysign(g.min_margin, margin), g.min_margin), margin)
+        sign_v = 1.0 if v >= 0 else -1.0
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sinc_e = np.where(np.abs(theta_e) < 1e-4, 1.0 - theta_e * theta_e / 6.0, np.sin(theta_e) / theta_e)
+        curvature = (kappa * np.cos(theta_e) / margin - g.k_theta * sign_v * theta_e
+                     - g.k_e * sinc_e * e)
+        phi_des = np.arctan(self.wheelbase * curvature)
+        limit = g.max_steering_angle
+        v2 = g.servo_gain * (np.maximum(-limit, np.minimum(limit, phi_des)) - phi)
+        return np.full(len(states), float(v)), v2
+
+    def batch_reset(self, rows: np.ndarray) -> None:
+        """:meth:`reset` for the runs of boolean mask ``rows`` (their next state is searched afresh)."""
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is not None:
+            tracker.reset(rows)
 
 
 STRATEGY = RearWheelFeedback
