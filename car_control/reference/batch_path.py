@@ -79,11 +79,17 @@ class BatchPath:
         """Per run, the first node of least distance among nodes ``lo <= i < hi`` (lo < hi)."""
         width = int(np.max(hi - lo, initial=1))
         idx = lo[:, None] + np.arange(width)[None, :]
-        valid = idx < hi[:, None]
-        idx = np.minimum(idx, self.n - 1)
-        d2 = (self.x[idx] - x[:, None]) ** 2 + (self.y[idx] - y[:, None]) ** 2
-        d2 = np.where(valid, d2, np.inf)
-        return idx[np.arange(len(x)), np.argmin(d2, axis=1)]
+        invalid = idx >= hi[:, None]
+        np.minimum(idx, self.n - 1, out=idx)
+        dx = self.x.take(idx)
+        dx -= x[:, None]
+        dx **= 2
+        dy = self.y.take(idx)
+        dy -= y[:, None]
+        dy **= 2
+        dx += dy
+        dx[invalid] = np.inf
+        return idx[np.arange(len(x)), np.argmin(dx, axis=1)]
 
     def locate(self, x: np.ndarray, y: np.ndarray, hint_s: np.ndarray, search_radius: float = 1.0
                ) -> tuple[np.ndarray, ...]:
