@@ -83,6 +83,11 @@ class BatchVehicle:
                        "non_finite_state": np.zeros(self.n, dtype=np.int64),
                        "workspace_bound": np.zeros(self.n, dtype=np.int64)}
 
+    def measure(self) -> np.ndarray:
+        """The sensed states ``[N, 4]`` (:meth:`car_sim.vehicle.Vehicle.measure`'s x, y, theta, phi;
+        a copy: the caller may change it)."""
+        return self.state.copy()
+
     # -- actuator chain (Vehicle._delayed, step) ----------------------------------------------
     def _delayed(self, v1: np.ndarray, v2: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
         """The commands after each run's transport delay (a STOP until the line has filled)."""

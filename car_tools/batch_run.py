@@ -190,7 +190,7 @@ def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any]
     reset = getattr(strategy, "batch_reset", None)
     for k in range(steps + 1):
         t = k * period_ns * 1e-9
-        measured = vehicle.state.copy()
+        measured = vehicle.measure()
         theta = _through_quaternion(measured[:, 2])
         measured[:, 2] = theta
         if k:   # np.unwrap, one sample at a time
