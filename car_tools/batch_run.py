@@ -34,7 +34,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from car_common.bounds import DEFAULT_BOUNDS, Bounds
+from car_common.bounds import DEFAULT_BOUNDS, SPEED_BOUND, STEERING_RATE_BOUND, Bounds
 from car_control.reference.kinds import ReferenceKind, build_reference_from_spec
 from car_control.strategies import make_strategy
 from car_sim.batch_vehicle import BatchVehicle, unsupported_reason
@@ -71,6 +71,10 @@ class BatchResult:
     counts: dict[str, np.ndarray] = field(default_factory=dict)   # refused, stale, non_finite, saturated [N]
     steps: int = 0                        # control periods stepped over all runs
     loop_seconds: float = 0.0             # wall time of all closed loops, s
+    #: with ``record=True``: per run, the arrays of :func:`car_tools.headless.simulate` (t s, x m, y m,
+    #: theta rad unwrapped, phi rad, v1 m/s, v2 rad/s) and its guards ({token: {count, first_time s}})
+    arrays: list[dict[str, np.ndarray]] | None = None
+    guards: list[dict[str, dict[str, float]]] | None = None
 
 
 def batch_reason(scenario: Any, strategy: Any = None) -> str:
@@ -88,12 +92,15 @@ def _group_key(scenario: Any) -> tuple:
             controller_wheelbase(scenario), scenario.control_period_ns, scenario.steps, scenario.vehicle.substeps)
 
 
-def run_batch(scenarios: Sequence[Any], bounds: Bounds = DEFAULT_BOUNDS) -> BatchResult:
-    """Run every scenario headless, batch where it can, and return their final values."""
+def run_batch(scenarios: Sequence[Any], bounds: Bounds = DEFAULT_BOUNDS, record: bool = False) -> BatchResult:
+    """Run every scenario headless, batch where it can, and return their final values (and, with
+    ``record``, every run's arrays and guard counts as :func:`car_tools.headless.simulate` returns them)."""
     n = len(scenarios)
     final = {k: np.zeros(n) for k in FINAL_KEYS}
     counts = {k: np.zeros(n, dtype=np.int64) for k in ("refused", "stale", "non_finite", "saturated")}
     mode = [""] * n
+    arrays: list[Any] = [None] * n
+    guards: list[Any] = [None] * n
     groups: dict[tuple, list[int]] = {}
     scalar: list[int] = []
     for i, sc in enumerate(scenarios):
@@ -109,7 +116,7 @@ def run_batch(scenarios: Sequence[Any], bounds: Bounds = DEFAULT_BOUNDS) -> Batc
     for idx in groups.values():
         group = [scenarios[i] for i in idx]
         try:
-            out, got = _run_group(group, bounds, references)
+            out, got, recorded = _run_group(group, bounds, references, record)
         except Exception as exc:  # noqa: BLE001 - the scalar runner answers by the scalar rules
             for i in idx:
                 mode[i] = f"scalar: batch law raised {type(exc).__name__}"
@@ -119,15 +126,20 @@ def run_batch(scenarios: Sequence[Any], bounds: Bounds = DEFAULT_BOUNDS) -> Batc
             final[k][idx] = out[k]
         for k in counts:
             counts[k][idx] = got[k]
-        for i in idx:
+        for j, i in enumerate(idx):
             mode[i] = "batch"
+            if record:
+                arrays[i], guards[i] = recorded[0][j], recorded[1][j]
         steps += len(idx) * group[0].steps
     for i in scalar:
-        arrays, _guards, _last, _secs = simulate(scenarios[i])
+        got_arrays, got_guards, _last, _secs = simulate(scenarios[i])
         for k in FINAL_KEYS:
-            final[k][i] = arrays[k][-1]
+            final[k][i] = got_arrays[k][-1]
+        if record:
+            arrays[i], guards[i] = got_arrays, got_guards
         steps += scenarios[i].steps
-    return BatchResult(final, mode, counts, steps, time.perf_counter() - start)
+    return BatchResult(final, mode, counts, steps, time.perf_counter() - start,
+                       arrays if record else None, guards if record else None)
 
 
 def _through_quaternion(yaw: np.ndarray) -> np.ndarray:
@@ -146,8 +158,9 @@ def _state_ok(bounds: Bounds, s: np.ndarray) -> np.ndarray:
 
 
 def guarded_commands(bounds: Bounds, ok: np.ndarray, v1: np.ndarray, v2: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The input guard of :meth:`Strategy.safe_command` elementwise: ``(v1, v2, non_finite, saturated)``.
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The input guard of :meth:`Strategy.safe_command` elementwise:
+    ``(v1, v2, non_finite, speed_saturated, rate_saturated)``.
 
     Rows not ``ok`` (refused states) and non-finite commands become zero commands; the rest are
     clipped to ``max_speed`` and ``max_steering_rate`` (:func:`car_common.bounds.saturate_command`).
@@ -156,14 +169,43 @@ def guarded_commands(bounds: Bounds, ok: np.ndarray, v1: np.ndarray, v2: np.ndar
     use = ok & finite
     a = np.where(use, v1, 0.0)
     b = np.where(use, v2, 0.0)
-    sat = use & ((np.abs(a) > bounds.max_speed) | (np.abs(b) > bounds.max_steering_rate))
+    over_speed = use & (np.abs(a) > bounds.max_speed)
+    over_rate = use & (np.abs(b) > bounds.max_steering_rate)
     a = np.where(np.abs(a) > bounds.max_speed, np.copysign(bounds.max_speed, a), a)
     b = np.where(np.abs(b) > bounds.max_steering_rate, np.copysign(bounds.max_steering_rate, b), b)
-    return a, b, ok & ~finite, sat
+    return a, b, ok & ~finite, over_speed, over_rate
 
 
-def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any]
-               ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+class _GuardTally:
+    """The policy's guard counts (:meth:`CommandPolicy._count_guards`) per run: count and first step."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.count: dict[str, np.ndarray] = {}
+        self.first: dict[str, np.ndarray] = {}
+
+    def add(self, token: str, mask: np.ndarray, k: int) -> None:
+        if not mask.any():
+            return
+        if token not in self.count:
+            self.count[token] = np.zeros(self.n, dtype=np.int64)
+            self.first[token] = np.full(self.n, -1, dtype=np.int64)
+        self.count[token] += mask
+        first = self.first[token]
+        first[mask & (first < 0)] = k
+
+    def per_run(self, period_ns: int) -> list[dict[str, dict[str, float]]]:
+        """``simulate``'s guards: {token: {"count", "first_time" s}} per run (tokens in first-report order)."""
+        out: list[dict[str, dict[str, float]]] = []
+        for i in range(self.n):
+            seen = [(int(self.first[g][i]), g) for g in self.count if self.count[g][i]]
+            out.append({g: {"count": int(self.count[g][i]), "first_time": k * period_ns * 1e-9}
+                        for k, g in sorted(seen)})
+        return out
+
+
+def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any], record: bool = False
+               ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], Any]:
     first = group[0]
     wheelbase = controller_wheelbase(first)
     strategy = make_strategy(first.strategy.name, wheelbase, first.strategy.gains)
@@ -184,6 +226,8 @@ def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any]
     vehicle = BatchVehicle([sc.vehicle for sc in group], [sc.initial_state for sc in group], bounds)
     steps, period, period_ns = first.steps, first.control_period, first.control_period_ns
     got = {k: np.zeros(n, dtype=np.int64) for k in ("refused", "stale", "non_finite", "saturated")}
+    tally = _GuardTally(n)
+    columns = {c: np.empty((steps + 1, n)) for c in ("x", "y", "theta", "phi", "v1", "v2")} if record else {}
     prev = np.zeros(n)
     correction = np.zeros(n)
     law = strategy.batch_command
@@ -205,15 +249,33 @@ def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any]
         got["refused"] += ~ok
         got["stale"] += ok & ~fresh
         with np.errstate(all="ignore"):
-            v1, v2 = law(t, np.where(fresh[:, None], measured, 0.0), refs)
-        if reset is not None and not fresh.all():
-            reset(~fresh)   # the scalar policy resets the law on a refused state
-        v1, v2, nonfinite, sat = guarded_commands(bounds, fresh, np.asarray(v1, dtype=float),
-                                                  np.asarray(v2, dtype=float))
+            answer = law(t, np.where(fresh[:, None], measured, 0.0), refs)
+        if reset is not None and not ok.all():
+            reset(~ok)   # the scalar policy resets the law on a refused state
+        law_guards = answer[2] if len(answer) > 2 else {}
+        for token, mask in law_guards.items():
+            tally.add(token, fresh & np.asarray(mask, dtype=bool), k)
+        v1, v2, nonfinite, over_speed, over_rate = guarded_commands(
+            bounds, fresh, np.asarray(answer[0], dtype=float), np.asarray(answer[1], dtype=float))
+        tally.add("non_finite_command", nonfinite, k)
+        tally.add("saturated_" + SPEED_BOUND, over_speed, k)
+        tally.add("saturated_" + STEERING_RATE_BOUND, over_rate, k)
         got["non_finite"] += nonfinite
-        got["saturated"] += sat
+        got["saturated"] += over_speed | over_rate
+        if record:
+            for c, values in zip(("x", "y", "theta", "phi", "v1", "v2"),
+                                 (measured[:, 0], measured[:, 1], theta, measured[:, 3], v1, v2)):
+                columns[c][k] = values
         if k < steps:
             vehicle.step(v1, v2, period)
     out = {"x": measured[:, 0], "y": measured[:, 1], "theta": theta + correction, "phi": measured[:, 3],
            "v1": v1, "v2": v2}
-    return out, got
+    recorded = None
+    if record:
+        t_column = np.array([k * period_ns * 1e-9 for k in range(steps + 1)])
+        unwrapped = np.unwrap(columns["theta"], axis=0)
+        per_run = [{"t": t_column, "x": columns["x"][:, i].copy(), "y": columns["y"][:, i].copy(),
+                    "theta": unwrapped[:, i].copy(), "phi": columns["phi"][:, i].copy(),
+                    "v1": columns["v1"][:, i].copy(), "v2": columns["v2"][:, i].copy()} for i in range(n)]
+        recorded = (per_run, tally.per_run(period_ns))
+    return out, got, recorded

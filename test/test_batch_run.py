@@ -91,10 +91,11 @@ def test_refused_state_gets_zero_command_as_the_scalar_policy():
     v1 = np.array([1.0, 60.0, math.nan, 1.0, -200.0])
     v2 = np.array([0.5, -300.0, 0.0, math.inf, 1.0])
     ok = np.array([True, True, True, True, False])
-    a, b, nonfinite, sat = guarded_commands(bounds, ok, v1, v2)
+    a, b, nonfinite, over_speed, over_rate = guarded_commands(bounds, ok, v1, v2)
     assert list(a) == [1.0, 50.0, 0.0, 0.0, 0.0] and list(b) == [0.5, -100.0, 0.0, 0.0, 0.0]
     assert list(nonfinite) == [False, False, True, True, False]
-    assert list(sat) == [False, True, False, False, False]
+    assert list(over_speed) == [False, True, False, False, False]
+    assert list(over_rate) == [False, True, False, False, False]
     from car_control.reference.kinds import build_reference_from_spec
     from car_control.strategies import make_strategy
     from car_tools.batch_run import _state_ok
@@ -206,10 +207,10 @@ def test_rear_wheel_feedback_batch_reset_after_refused_state():
     refs = [path, path]
     for states in sequence:
         ok = _state_ok(bounds, states)
-        v1, v2 = batch.batch_command(0.0, states, refs)
-        _, w2 = unreset.batch_command(0.0, states, refs)
+        v1, v2, _guards = batch.batch_command(0.0, states, refs)
+        _, w2, _ = unreset.batch_command(0.0, states, refs)
         batch.batch_reset(~ok)
-        a, b, _nf, _sat = guarded_commands(bounds, ok, v1, v2)
+        a, b, *_flags = guarded_commands(bounds, ok, v1, v2)
         for i, strategy in enumerate(scalars):
             out = strategy.safe_command(0.0, tuple(states[i]), path, bounds)
             assert (a[i], b[i]) == pytest.approx((out.drive_velocity, out.steering_rate), abs=1e-12)
@@ -235,3 +236,70 @@ def test_batch_path_locate_equals_sampled_path(duration):
     for i in range(m):
         want = path.locate(float(x[i]), float(y[i]), None if math.isnan(hint[i]) else float(hint[i]))
         assert [float(g[i]) for g in got] == pytest.approx(list(want), abs=1e-9), i
+
+
+def _recorded_vs_simulate(runs) -> tuple[float, bool, list[str]]:
+    """(max |batch - scalar| over every recorded array, guards all equal, guard tokens seen)."""
+    result = run_batch(runs, record=True)
+    assert result.mode == ["batch"] * len(runs)
+    diff, same, seen = 0.0, True, set()
+    for i, run in enumerate(runs):
+        with contextlib.redirect_stderr(io.StringIO()):
+            arrays, guards, _d, _s = simulate(run)
+        got = result.arrays[i]
+        assert set(got) == set(arrays)
+        for k in arrays:
+            assert got[k].shape == arrays[k].shape
+            diff = max(diff, float(np.max(np.abs(got[k] - arrays[k]))))
+        same = same and result.guards[i] == guards
+        seen |= set(guards)
+    return diff, same, sorted(seen)
+
+
+def test_recorded_arrays_and_guards_equal_simulate():
+    """``record=True``: every run's arrays (t, x, y, theta unwrapped, phi, v1, v2) and guard counts
+    equal :func:`simulate`'s on well-conditioned runs."""
+    diff, same, _seen = _recorded_vs_simulate(_approxlin_runs(STARTS, duration=1.0))
+    assert diff <= 1e-9 and same
+
+
+def test_recorded_guard_tokens_bitwise_with_exact_numpy_env():
+    """Near theta = pi/2 the law's chained_singularity guard and the input guard's saturation
+    act; with EXACT_NUMPY_ENV the recorded arrays and the guard counts (token, count, first time)
+    are those of :func:`simulate` exactly."""
+    code = (
+        "import sys, json\n"
+        "sys.path.insert(0, %r)\n"
+        "from test_batch_run import _approxlin_runs, _recorded_vs_simulate\n"
+        "from car_tools.batch_run import numpy_matches_libm\n"
+        "runs = _approxlin_runs([(-1.0, -0.5, 1.53, 0.0), (-1.9, -1.23, 1.50, 0.0), (-2.0, -1.0, 1.0, 0.0)],"
+        " duration=1.0)\n"
+        "diff, same, seen = _recorded_vs_simulate(runs)\n"
+        "print(json.dumps({'exact': numpy_matches_libm(), 'diff': diff, 'same': same, 'seen': seen}))\n"
+        % str(ROOT / "test"))
+    env = dict(os.environ, **EXACT_NUMPY_ENV)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    if not got["exact"]:
+        pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
+    assert "chained_singularity" in got["seen"], got   # the runs exercise the law's guard tokens
+    assert got["diff"] == 0.0 and got["same"], got
+
+
+def test_input_guard_tokens_counted_per_bound():
+    """A command over both bounds is two guard tokens (saturated_speed_bound, saturated_steering_rate_bound),
+    as :meth:`Strategy.safe_command` reports them."""
+    from car_tools.batch_run import _GuardTally
+
+    bounds = Bounds(max_speed=1.0, max_steering_rate=1.0)
+    ok = np.ones(3, dtype=bool)
+    _a, _b, _nf, over_speed, over_rate = guarded_commands(bounds, ok, np.array([2.0, 0.5, -3.0]),
+                                                          np.array([2.0, 0.5, 0.0]))
+    tally = _GuardTally(3)
+    tally.add("saturated_speed_bound", over_speed, 4)
+    tally.add("saturated_steering_rate_bound", over_rate, 7)
+    per_run = tally.per_run(1_000_000)
+    assert per_run[0] == {"saturated_speed_bound": {"count": 1, "first_time": 0.004},
+                          "saturated_steering_rate_bound": {"count": 1, "first_time": 0.007}}
+    assert per_run[1] == {} and list(per_run[2]) == ["saturated_speed_bound"]

@@ -100,12 +100,14 @@ class ApproximateLinearization(Strategy):
                             "u_d1": ud1, "u_d2": ud2, "v_d1": car_ref.v1, "v_d2": car_ref.v2})
         return StrategyOutput(v1, v2, diagnostics, guard=" ".join(guards))
 
-    def batch_command(self, t: float, states: np.ndarray, references: Any) -> tuple[np.ndarray, np.ndarray]:
+    def batch_command(self, t: float, states: np.ndarray, references: Any
+                      ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics).
 
         ``states`` is ``[N, 4]``; ``references`` one trajectory per run (a sequence of length N; runs
         holding the same object share one sample). The law has no internal state, so runs need no
-        reset. Returns ``(v1[N], v2[N])`` before the input guard (see :mod:`car_tools.batch_run`).
+        reset. Returns ``(v1[N], v2[N], guards)`` before the input guard (see :mod:`car_tools.batch_run`);
+        ``guards`` maps each guard token of :meth:`command` to the rows it applies to.
         """
         g = self.gains
         wheelbase = self.wheelbase
@@ -122,10 +124,17 @@ class ApproximateLinearization(Strategy):
             cached = self._batch_refs = (references, objects, index)
         _, objects, index = cached
         rows = []
+        ref_guards: list[str] = []
         for reference in objects:   # one sample per distinct reference
             r = chained_reference(reference.sample(t), wheelbase)
             rows.append((r.x1, r.x2, r.x3, r.x4, r.u1, r.u2))
+            ref_guards.append(r.guard)
         ref = np.array(rows)[index]
+        guards: dict[str, np.ndarray] = {}
+        for j, token in enumerate(ref_guards):
+            if token:
+                key = "reference_" + token
+                guards[key] = guards.get(key, np.zeros(len(index), dtype=bool)) | (index == j)
         x, y, theta, phi = states[:, 0], states[:, 1], states[:, 2], states[:, 3]
         # clamp_heading_for_chained
         m = g.chained_margin
@@ -135,9 +144,13 @@ class ApproximateLinearization(Strategy):
             sgn = np.where(np.sin(theta) >= 0, 1.0, -1.0)
             theta_m = np.arctan2(sgn * math.sqrt(1.0 - m * m), np.where(c >= 0, m, -m))
             theta = np.where(moved, theta_m, theta)
+            guards["chained_singularity"] = moved
         # clamp_steering
         limit = 0.5 * math.pi - STEERING_MARGIN
-        phi = np.where(np.abs(phi) <= limit, phi, np.copysign(limit, phi))
+        inside = np.abs(phi) <= limit
+        if not inside.all():
+            guards["steering_singularity"] = ~inside
+        phi = np.where(inside, phi, np.copysign(limit, phi))
         # to_chained (8)
         c = np.cos(theta)
         x1, x2, x3, x4 = x, np.tan(phi) / (wheelbase * c * c * c), np.tan(theta), y
@@ -151,13 +164,16 @@ class ApproximateLinearization(Strategy):
             u2 = ud2 + 3.0 * a * s * e2 + 3.0 * a * a * ud1 * e3 + a * a * a * s * e4
         else:                                                                # (29)
             mr = g.min_reference_speed
-            u = np.where(np.abs(ud1) < mr, np.where(ud1 != 0.0, np.copysign(mr, ud1), mr), ud1)
+            slow = np.abs(ud1) < mr
+            if slow.any():
+                guards["reference_speed"] = slow
+            u = np.where(slow, np.where(ud1 != 0.0, np.copysign(mr, ud1), mr), ud1)
             u2 = ud2 + k2 * e2 + k3 / u * e3 + k4 / (u * u) * e4
         # chained_inputs_to_car (9)
         sp, cp = np.sin(phi), np.cos(phi)
         v1 = u1 / c
         v2 = -3.0 * np.sin(theta) * sp * sp * u1 / (wheelbase * c * c) + wheelbase * c * c * c * cp * cp * u2
-        return v1, v2
+        return v1, v2, guards
 
 
 STRATEGY = ApproximateLinearization

@@ -94,8 +94,10 @@ class RearWheelFeedback(Strategy):
         }
         return StrategyOutput(v, v2, diagnostics, guard=guard)
 
-    def batch_command(self, t: float, states: np.ndarray, references: Any) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics).
+    def batch_command(self, t: float, states: np.ndarray, references: Any
+                      ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics;
+        the guard ``curvature_centre`` as a row mask).
 
         ``states`` is ``[N, 4]``, ``references`` one :class:`SampledPath` per run (a PathSequence:
         TypeError, the runner then uses :meth:`command`). Each run keeps its projection hint as the
@@ -118,7 +120,7 @@ class RearWheelFeedback(Strategy):
         phi_des = np.arctan(self.wheelbase * curvature)
         limit = g.max_steering_angle
         v2 = g.servo_gain * (np.maximum(-limit, np.minimum(limit, phi_des)) - phi)
-        return np.full(len(states), float(v)), v2
+        return np.full(len(states), float(v)), v2, {"curvature_centre": small}
 
     def batch_reset(self, rows: np.ndarray) -> None:
         """:meth:`reset` for the runs of boolean mask ``rows`` (their next state is searched afresh)."""
