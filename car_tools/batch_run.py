@@ -87,7 +87,8 @@ def batch_reason(scenario: Any, strategy: Any = None) -> str:
     return f"vehicle: {why}" if why else ""
 
 
-def _group_key(scenario: Any) -> tuple:
+def group_key(scenario: Any) -> tuple:
+    """Runs with equal keys (strategy, gains, controller wheelbase, period, steps, substeps) share one batch."""
     return (scenario.strategy.name, repr(sorted((scenario.strategy.gains or {}).items())),
             controller_wheelbase(scenario), scenario.control_period_ns, scenario.steps, scenario.vehicle.substeps)
 
@@ -109,7 +110,7 @@ def run_batch(scenarios: Sequence[Any], bounds: Bounds = DEFAULT_BOUNDS, record:
             mode[i] = f"scalar: {why}"
             scalar.append(i)
         else:
-            groups.setdefault(_group_key(sc), []).append(i)
+            groups.setdefault(group_key(sc), []).append(i)
     steps = 0
     start = time.perf_counter()
     references: dict[tuple, Any] = {}

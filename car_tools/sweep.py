@@ -18,10 +18,11 @@ import contextlib
 import csv
 import io
 import math
+import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -34,44 +35,119 @@ BASE_COLUMNS = ("run_id", "task", "strategy", "strategy_name", "kind", "nonideal
 RESULT_COLUMNS = ("status", "success", "success_metric", "success_threshold", "time_to_converge",
                   "final_error", "rms_after", "max_after", "rms_v1", "rms_v2", "effort_v2",
                   "saturated_fraction", "guard_count", "final_x", "final_y", "final_theta", "final_phi",
-                  "steps", "loop_seconds", "scenario_file")
+                  "steps", "loop_seconds", "runner", "scenario_file")
 
 
 def columns(sweep: Sweep) -> list[str]:
     return [*BASE_COLUMNS, *sweep.varied_keys, *RESULT_COLUMNS]
 
 
-def evaluate(run: Run, scenario_file: str) -> dict[str, Any]:
-    """Run one scenario headless and return its row (errors of :mod:`car_tools.compare`)."""
+def _row_from_arrays(run: Run, scenario: Any, arrays: Mapping[str, np.ndarray], guards: Mapping[str, Any],
+                     loop_s: float) -> dict[str, Any]:
+    """The result columns of one finished run (errors of :mod:`car_tools.compare`)."""
     from car_tools.compare import effort_summary, error_signal, error_summary, saturation_summary, steered_point_of
-    from car_tools.headless import simulate
     from car_tools.report import build_run_reference
+
+    row: dict[str, Any] = {}
+    arrays = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
+    reference = build_run_reference(scenario)
+    error, _ = error_signal(arrays, run.kind, reference, scenario.vehicle.wheelbase,
+                            steered_point_of(scenario.strategy.name))
+    summary = error_summary(arrays["t"], error, run.success.after, run.success.threshold)
+    row.update({k: summary.get(k) for k in ("time_to_converge", "final_error", "rms_after", "max_after")})
+    row.update(effort_summary(arrays))
+    sat = saturation_summary(arrays, scenario.vehicle.actuators, guards)
+    row.update(saturated_fraction=sat["saturated_fraction"], guard_count=sat["guard_count"])
+    row.update(final_x=arrays["x"][-1], final_y=arrays["y"][-1], final_theta=arrays["theta"][-1],
+               final_phi=arrays["phi"][-1], steps=scenario.steps, loop_seconds=loop_s)
+    value = row.get(run.success.metric)
+    finite = all(np.all(np.isfinite(arrays[k])) for k in ("x", "y", "theta", "phi"))
+    row["success"] = bool(finite and value is not None and math.isfinite(value) and value < run.success.threshold)
+    row["status"] = "ok"
+    return row
+
+
+def _error_row(exc: BaseException) -> dict[str, Any]:
+    return {"success": False, "status": "error: " + " ".join(f"{type(exc).__name__}: {exc}".split())[:200]}
+
+
+def evaluate(run: Run, scenario_file: str) -> dict[str, Any]:
+    """Run one scenario with the scalar headless loop (:func:`car_tools.headless.simulate`) and
+    return its row."""
+    from car_tools.headless import simulate
     from car_tools.scenario import parse_scenario
 
-    row: dict[str, Any] = {"scenario_file": scenario_file, "success": False}
     try:
         scenario = parse_scenario(dict(run.scenario))
-        reference = build_run_reference(scenario)
         with contextlib.redirect_stderr(io.StringIO()):  # the loop's saturation notes: saturated_fraction
             arrays, guards, _, loop_s = simulate(scenario)
-        arrays = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
-        error, _ = error_signal(arrays, run.kind, reference, scenario.vehicle.wheelbase,
-                                steered_point_of(scenario.strategy.name))
-        summary = error_summary(arrays["t"], error, run.success.after, run.success.threshold)
-        row.update({k: summary.get(k) for k in ("time_to_converge", "final_error", "rms_after", "max_after")})
-        row.update(effort_summary(arrays))
-        sat = saturation_summary(arrays, scenario.vehicle.actuators, guards)
-        row.update(saturated_fraction=sat["saturated_fraction"], guard_count=sat["guard_count"])
-        row.update(final_x=arrays["x"][-1], final_y=arrays["y"][-1], final_theta=arrays["theta"][-1],
-                   final_phi=arrays["phi"][-1], steps=scenario.steps, loop_seconds=loop_s)
-        value = row.get(run.success.metric)
-        finite = all(np.all(np.isfinite(arrays[k])) for k in ("x", "y", "theta", "phi"))
-        row["success"] = bool(finite and value is not None and math.isfinite(value)
-                              and value < run.success.threshold)
-        row["status"] = "ok"
+        row = _row_from_arrays(run, scenario, arrays, guards, loop_s)
     except Exception as exc:  # noqa: BLE001 - one failed run is a row, not the end of the sweep
-        row["status"] = "error: " + " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
-    return row
+        row = _error_row(exc)
+    return {"scenario_file": scenario_file, "runner": "scalar", **row}
+
+
+def evaluate_chunk(chunk: Sequence[tuple[Run, str]]) -> list[dict[str, Any]]:
+    """The rows of a chunk of runs (in its order), advanced together by the batch path
+    (:func:`car_tools.batch_run.run_batch`, which runs what it cannot batch with the scalar loop).
+    A run whose scenario does not parse, or a batch that raises, is answered run by run by
+    :func:`evaluate`. ``loop_seconds`` of a batched run is its share of the batch's loop time."""
+    from car_tools.batch_run import run_batch
+    from car_tools.scenario import parse_scenario
+
+    rows: list[dict[str, Any] | None] = [None] * len(chunk)
+    parsed: list[tuple[int, Any]] = []
+    for i, (run, path) in enumerate(chunk):
+        try:
+            parsed.append((i, parse_scenario(dict(run.scenario))))
+        except Exception as exc:  # noqa: BLE001 - one failed run is a row
+            rows[i] = {**_base_row(run), "scenario_file": path, "runner": "", **_error_row(exc)}
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):
+            result = run_batch([sc for _, sc in parsed], record=True)
+    except Exception:  # noqa: BLE001 - the scalar loop answers each run by its own rules
+        result = None
+    share = result.loop_seconds / max(1, len(parsed)) if result is not None else 0.0
+    for j, (i, scenario) in enumerate(parsed):
+        run, path = chunk[i]
+        if result is None:
+            rows[i] = {**_base_row(run), **evaluate(run, path)}
+            continue
+        try:
+            row = _row_from_arrays(run, scenario, result.arrays[j], result.guards[j], share)
+        except Exception as exc:  # noqa: BLE001
+            row = _error_row(exc)
+        runner = "batch" if result.mode[j] == "batch" else result.mode[j]
+        rows[i] = {**_base_row(run), "scenario_file": path, "runner": runner, **row}
+    return [r for r in rows if r is not None]
+
+
+def plan_chunks(items: Sequence[tuple[Run, str]], max_chunk: int = 64) -> list[list[tuple[Run, str]]]:
+    """Items grouped by :func:`car_tools.batch_run.group_key` (runs that can share a batch), split
+    into chunks of at most ``max_chunk`` runs, the costliest (steps x runs) first so that workers
+    finish together. A run whose scenario does not parse gets a chunk of its own (its error row)."""
+    from car_tools.batch_run import group_key
+    from car_tools.scenario import parse_scenario
+
+    groups: dict[Any, list[tuple[Run, str]]] = {}
+    cost: dict[Any, int] = {}
+    for item in items:
+        try:
+            scenario = parse_scenario(dict(item[0].scenario))
+            key, steps = group_key(scenario), scenario.steps
+        except Exception:  # noqa: BLE001 - evaluate_chunk writes its error row
+            key, steps = ("unparsed", item[0].run_id), 1
+        groups.setdefault(key, []).append(item)
+        cost[key] = steps
+    chunks: list[tuple[int, list[tuple[Run, str]]]] = []
+    for key, members in groups.items():
+        parts = max(1, math.ceil(len(members) / max_chunk))
+        size = math.ceil(len(members) / parts)
+        for k in range(0, len(members), size):
+            part = members[k:k + size]
+            chunks.append((cost[key] * len(part), part))
+    chunks.sort(key=lambda c: -c[0])
+    return [c for _, c in chunks]
 
 
 def _base_row(run: Run) -> dict[str, Any]:
@@ -110,7 +186,8 @@ def read_rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def run_sweep(sweep: Sweep, out: Path, limit: int | None = None, workers: int = 2, progress: bool = True
+def run_sweep(sweep: Sweep, out: Path, limit: int | None = None, workers: int = 2, progress: bool = True,
+              executor: str = "local", address: str | None = None, max_chunk: int = 64
               ) -> tuple[int, int, float]:
     """Write the scenarios, run the unfinished ones (the first ``limit`` of the sweep), append rows.
     Returns (runs done now, runs skipped as finished, wall seconds)."""
@@ -132,6 +209,7 @@ def run_sweep(sweep: Sweep, out: Path, limit: int | None = None, workers: int = 
             path.write_text(scenario_yaml(run), encoding="utf-8")
         if run.run_id not in done:
             todo.append((run, str(Path("scenarios") / path.name)))
+    chunks = plan_chunks(todo, max_chunk)
     start = time.perf_counter()
     new = not csv_path.is_file()
     with open(csv_path, "a", newline="", encoding="utf-8") as fh:
@@ -140,26 +218,55 @@ def run_sweep(sweep: Sweep, out: Path, limit: int | None = None, workers: int = 
             writer.writeheader()
             fh.flush()
         bar = _bar(len(todo), progress)
-        if workers <= 1 or len(todo) <= 1:
-            results = map(_work, todo)
-            pool = None
-        else:
-            import multiprocessing
-
-            pool = multiprocessing.get_context("spawn").Pool(workers)
-            results = pool.imap_unordered(_work, todo)
         try:
-            for row in results:
-                writer.writerow({k: _cell(row.get(k)) for k in cols})
+            for rows in map_chunks(chunks, workers, executor, address):
+                for row in rows:
+                    writer.writerow({k: _cell(row.get(k)) for k in cols})
                 fh.flush()
-                bar.update(1)
+                bar.update(len(rows))
         finally:
             bar.close()
-            if pool is not None:
-                pool.terminate()
-                pool.join()
     sort_rows(csv_path, [r.run_id for r in sweep.runs], cols)
     return len(todo), len(runs) - len(todo), time.perf_counter() - start
+
+
+def map_chunks(chunks: Sequence[Sequence[tuple[Run, str]]], workers: int, executor: str = "local",
+               address: str | None = None) -> Iterator[list[dict[str, Any]]]:
+    """:func:`evaluate_chunk` over ``chunks``, yielding each chunk's rows as it finishes.
+
+    ``local``: ``workers`` spawned processes of this machine. ``ray``: Ray tasks
+    (:mod:`car_tools.sweep_ray`; a local Ray, or the cluster at ``address``). Every worker starts
+    with :data:`car_tools.batch_run.EXACT_NUMPY_ENV`, so a batched run equals its scalar run bit for
+    bit whatever the executor or the number of workers.
+    """
+    if not chunks:
+        return
+    if executor == "ray":
+        from car_tools.sweep_ray import map_chunks as ray_map_chunks
+
+        yield from ray_map_chunks(evaluate_chunk, list(chunks), address=address, num_cpus=workers)
+        return
+    if executor != "local":
+        raise ValueError(f"executor must be local or ray, got {executor!r}")
+    import multiprocessing
+
+    from car_tools.batch_run import EXACT_NUMPY_ENV
+
+    saved = {k: os.environ.get(k) for k in EXACT_NUMPY_ENV}
+    os.environ.update(EXACT_NUMPY_ENV)   # inherited by the spawned workers (numpy reads it at import)
+    try:
+        pool = multiprocessing.get_context("spawn").Pool(max(1, min(workers, len(chunks))))
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    try:
+        yield from pool.imap_unordered(evaluate_chunk, chunks)
+    finally:
+        pool.terminate()
+        pool.join()
 
 
 def sort_rows(path: Path, order: Sequence[str], cols: Sequence[str]) -> None:
@@ -314,7 +421,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                      "e.g. config/sweeps/benchmark.yaml")
     parser.add_argument("--out", type=Path, required=True, help="output folder (runs.csv, scenarios/, summary.md)")
     parser.add_argument("--limit", type=int, default=None, help="run only the first N runs of the sweep")
-    parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="worker processes (default 2); with --executor ray, the CPUs of a local Ray")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="local: worker processes on this machine (default); ray: Ray tasks, on a local "
+                             "Ray or the cluster at --address (needs pip install '.[ray]')")
+    parser.add_argument("--address", default=None,
+                        help="with --executor ray: the cluster's address (e.g. ray://head:10001 or auto); "
+                             "default: start a local Ray")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -328,11 +442,16 @@ def run(args: argparse.Namespace) -> int:
     sweep = load_sweep(args.spec)
     n = len(sweep.runs) if args.limit is None else min(args.limit, len(sweep.runs))
     print(f"car sweep: {len(sweep.runs)} runs in {args.spec}, {n} selected, all scenarios checked", file=sys.stderr)
-    done, skipped, wall = run_sweep(sweep, args.out, args.limit, args.workers, progress=not args.no_progress)
+    if args.address is not None and args.executor != "ray":
+        raise ValueError("--address needs --executor ray")
+    done, skipped, wall = run_sweep(sweep, args.out, args.limit, args.workers, progress=not args.no_progress,
+                                    executor=args.executor, address=args.address)
     rows = read_rows(args.out / RUNS_CSV)
     paths = write_summary(args.out, rows, sweep, wall)
     failed = sum(1 for r in rows if r.get("status") != "ok")
     rate = done / wall if wall > 0 and done else 0.0
-    print(f"car sweep: {done} runs in {wall:.1f} s ({rate:.2f} runs/s, {args.workers} workers), "
+    batched = sum(1 for r in rows if r.get("runner") == "batch")
+    print(f"car sweep: {done} runs in {wall:.1f} s ({rate:.2f} runs/s, {args.workers} workers, {args.executor}), "
+          f"{batched} of {len(rows)} rows by the batch path, "
           f"{skipped} already done, {failed} failed; wrote {', '.join(str(p) for p in paths)}")
     return 0
