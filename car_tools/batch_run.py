@@ -42,6 +42,8 @@ from car_tools.headless import RUN_REFERENCE_TIMEOUT_S, simulate
 from car_tools.scenario import controller_wheelbase
 
 FINAL_KEYS = ("x", "y", "theta", "phi", "v1", "v2")
+#: The columns of a recorded run besides t: :func:`car_tools.headless.simulate`'s with ``truth=True``.
+RECORDED = ("x", "y", "theta", "phi", "v1", "v2", "true_x", "true_y", "true_theta", "true_phi")
 #: numpy's AVX-512 tan (numpy 2.x on an AVX-512 CPU) differs from libm's ``math.tan`` in the last bit
 #: for ~0.5% of arguments; sin, cos, arctan2 agree. That is the one source of difference between a
 #: batch and a scalar run: below 1e-13 on a well-conditioned run, but a run near a singularity
@@ -71,8 +73,9 @@ class BatchResult:
     counts: dict[str, np.ndarray] = field(default_factory=dict)   # refused, stale, non_finite, saturated [N]
     steps: int = 0                        # control periods stepped over all runs
     loop_seconds: float = 0.0             # wall time of all closed loops, s
-    #: with ``record=True``: per run, the arrays of :func:`car_tools.headless.simulate` (t s, x m, y m,
-    #: theta rad unwrapped, phi rad, v1 m/s, v2 rad/s) and its guards ({token: {count, first_time s}})
+    #: with ``record=True``: per run, the arrays of :func:`car_tools.headless.simulate` with ``truth``
+    #: (t s, measured x m, y m, theta rad unwrapped, phi rad, v1 m/s, v2 rad/s, true_x ... true_phi)
+    #: and its guards ({token: {count, first_time s}})
     arrays: list[dict[str, np.ndarray]] | None = None
     guards: list[dict[str, dict[str, float]]] | None = None
 
@@ -133,7 +136,7 @@ def run_batch(scenarios: Sequence[Any], bounds: Bounds = DEFAULT_BOUNDS, record:
                 arrays[i], guards[i] = recorded[0][j], recorded[1][j]
         steps += len(idx) * group[0].steps
     for i in scalar:
-        got_arrays, got_guards, _last, _secs = simulate(scenarios[i])
+        got_arrays, got_guards, _last, _secs = simulate(scenarios[i], truth=record)
         for k in FINAL_KEYS:
             final[k][i] = got_arrays[k][-1]
         if record:
@@ -228,13 +231,15 @@ def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any], r
     steps, period, period_ns = first.steps, first.control_period, first.control_period_ns
     got = {k: np.zeros(n, dtype=np.int64) for k in ("refused", "stale", "non_finite", "saturated")}
     tally = _GuardTally(n)
-    columns = {c: np.empty((steps + 1, n)) for c in ("x", "y", "theta", "phi", "v1", "v2")} if record else {}
+    columns = {c: np.empty((steps + 1, n)) for c in RECORDED} if record else {}
     prev = np.zeros(n)
     correction = np.zeros(n)
     law = strategy.batch_command
     reset = getattr(strategy, "batch_reset", None)
     for k in range(steps + 1):
         t = k * period_ns * 1e-9
+        if record:
+            true_state = vehicle.state
         measured = vehicle.measure()
         theta = _through_quaternion(measured[:, 2])
         measured[:, 2] = theta
@@ -264,8 +269,8 @@ def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any], r
         got["non_finite"] += nonfinite
         got["saturated"] += over_speed | over_rate
         if record:
-            for c, values in zip(("x", "y", "theta", "phi", "v1", "v2"),
-                                 (measured[:, 0], measured[:, 1], theta, measured[:, 3], v1, v2)):
+            for c, values in zip(RECORDED, (measured[:, 0], measured[:, 1], theta, measured[:, 3], v1, v2,
+                                            true_state[:, 0], true_state[:, 1], true_state[:, 2], true_state[:, 3])):
                 columns[c][k] = values
         if k < steps:
             vehicle.step(v1, v2, period)
@@ -274,9 +279,8 @@ def _run_group(group: list[Any], bounds: Bounds, references: dict[tuple, Any], r
     recorded = None
     if record:
         t_column = np.array([k * period_ns * 1e-9 for k in range(steps + 1)])
-        unwrapped = np.unwrap(columns["theta"], axis=0)
-        per_run = [{"t": t_column, "x": columns["x"][:, i].copy(), "y": columns["y"][:, i].copy(),
-                    "theta": unwrapped[:, i].copy(), "phi": columns["phi"][:, i].copy(),
-                    "v1": columns["v1"][:, i].copy(), "v2": columns["v2"][:, i].copy()} for i in range(n)]
+        for c in ("theta", "true_theta"):
+            columns[c] = np.unwrap(columns[c], axis=0)
+        per_run = [{"t": t_column, **{c: columns[c][:, i].copy() for c in RECORDED}} for i in range(n)]
         recorded = (per_run, tally.per_run(period_ns))
     return out, got, recorded

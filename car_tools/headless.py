@@ -60,9 +60,14 @@ def _log_to_stderr(level: str, text: str) -> None:
 
 
 def simulate(scenario: Any, reference: Any = None, progress: bool = False,
-             diagnostics: list[tuple[float, dict[str, Any]]] | None = None
+             diagnostics: list[tuple[float, dict[str, Any]]] | None = None, truth: bool = False
              ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, float]], dict[str, Any], float]:
     """Run the closed loop of ``scenario``; returns (arrays, guards, last diagnostics, loop seconds).
+
+    ``arrays`` holds the MEASURED state the controller answered (t, x, y, theta unwrapped, phi) and
+    its command (v1, v2); with ``truth``, also the true state of the car at the same instants
+    (``true_x``, ``true_y``, ``true_theta`` unwrapped, ``true_phi``; equal to the measured one
+    without sensing noise, bias or quantisation).
 
     ``guards`` maps each singularity guard a strategy reported to its count and first time (s).
     If ``diagnostics`` is a list, ``(t, strategy diagnostics)`` is appended to it every
@@ -100,10 +105,13 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
     keep = diagnostics is not None
     diagnostics_every = max(1, int(round(DIAGNOSTICS_PERIOD / period)))
     last: dict[str, Any] = {}
+    true_states: list[Any] = [None] * n if truth else []
     start = time.perf_counter()
     for k in range(n):
         stamp_ns = k * period_ns
         t = stamp_ns * 1e-9
+        if truth:
+            true_states[k] = vehicle.state
         m = measure()
         theta = yaw(m.theta)
         cmd = answer(stamp_ns, (m.x, m.y, theta, m.phi))
@@ -126,6 +134,9 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
     loop_seconds = time.perf_counter() - start
     arrays = {"t": np.asarray(ts), "x": np.asarray(xs), "y": np.asarray(ys), "theta": np.unwrap(np.asarray(ths)),
               "phi": np.asarray(phs), "v1": np.asarray(v1s), "v2": np.asarray(v2s)}
+    if truth:
+        q = np.asarray(true_states, dtype=float).reshape(n, 4)
+        arrays.update(true_x=q[:, 0], true_y=q[:, 1], true_theta=np.unwrap(q[:, 2]), true_phi=q[:, 3])
     guards = {g: {"count": policy.guard_counts[g], "first_time": first * 1e-9}
               for g, first in policy.guard_first_ns.items()}
     return arrays, guards, dict(last), loop_seconds

@@ -14,22 +14,20 @@ and ``DIR/errors_<task>.png`` (error distribution per strategy).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
-import io
-import math
 import os
 import sys
 import time
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any, Iterator, Sequence
 
 import numpy as np
 
-from car_tools.sweep_spec import IDEAL, Run, Sweep, load_sweep, scenario_yaml
+from car_tools.sweep_rows import evaluate_chunk, plan_chunks
+from car_tools.sweep_spec import Run, Sweep, load_sweep, scenario_yaml
+from car_tools.sweep_summary import write_summary
 
 RUNS_CSV = "runs.csv"
-SUMMARY_MD = "summary.md"
 BASE_COLUMNS = ("run_id", "task", "strategy", "strategy_name", "kind", "nonideality", "level", "seed",
                 "dx0", "dy0", "dtheta0", "dphi0")
 RESULT_COLUMNS = ("status", "success", "success_metric", "success_threshold", "time_to_converge",
@@ -40,128 +38,6 @@ RESULT_COLUMNS = ("status", "success", "success_metric", "success_threshold", "t
 
 def columns(sweep: Sweep) -> list[str]:
     return [*BASE_COLUMNS, *sweep.varied_keys, *RESULT_COLUMNS]
-
-
-def _row_from_arrays(run: Run, scenario: Any, arrays: Mapping[str, np.ndarray], guards: Mapping[str, Any],
-                     loop_s: float) -> dict[str, Any]:
-    """The result columns of one finished run (errors of :mod:`car_tools.compare`)."""
-    from car_tools.compare import effort_summary, error_signal, error_summary, saturation_summary, steered_point_of
-    from car_tools.report import build_run_reference
-
-    row: dict[str, Any] = {}
-    arrays = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
-    reference = build_run_reference(scenario)
-    error, _ = error_signal(arrays, run.kind, reference, scenario.vehicle.wheelbase,
-                            steered_point_of(scenario.strategy.name))
-    summary = error_summary(arrays["t"], error, run.success.after, run.success.threshold)
-    row.update({k: summary.get(k) for k in ("time_to_converge", "final_error", "rms_after", "max_after")})
-    row.update(effort_summary(arrays))
-    sat = saturation_summary(arrays, scenario.vehicle.actuators, guards)
-    row.update(saturated_fraction=sat["saturated_fraction"], guard_count=sat["guard_count"])
-    row.update(final_x=arrays["x"][-1], final_y=arrays["y"][-1], final_theta=arrays["theta"][-1],
-               final_phi=arrays["phi"][-1], steps=scenario.steps, loop_seconds=loop_s)
-    value = row.get(run.success.metric)
-    finite = all(np.all(np.isfinite(arrays[k])) for k in ("x", "y", "theta", "phi"))
-    row["success"] = bool(finite and value is not None and math.isfinite(value) and value < run.success.threshold)
-    row["status"] = "ok"
-    return row
-
-
-def _error_row(exc: BaseException) -> dict[str, Any]:
-    return {"success": False, "status": "error: " + " ".join(f"{type(exc).__name__}: {exc}".split())[:200]}
-
-
-def evaluate(run: Run, scenario_file: str) -> dict[str, Any]:
-    """Run one scenario with the scalar headless loop (:func:`car_tools.headless.simulate`) and
-    return its row."""
-    from car_tools.headless import simulate
-    from car_tools.scenario import parse_scenario
-
-    try:
-        scenario = parse_scenario(dict(run.scenario))
-        with contextlib.redirect_stderr(io.StringIO()):  # the loop's saturation notes: saturated_fraction
-            arrays, guards, _, loop_s = simulate(scenario)
-        row = _row_from_arrays(run, scenario, arrays, guards, loop_s)
-    except Exception as exc:  # noqa: BLE001 - one failed run is a row, not the end of the sweep
-        row = _error_row(exc)
-    return {"scenario_file": scenario_file, "runner": "scalar", **row}
-
-
-def evaluate_chunk(chunk: Sequence[tuple[Run, str]]) -> list[dict[str, Any]]:
-    """The rows of a chunk of runs (in its order), advanced together by the batch path
-    (:func:`car_tools.batch_run.run_batch`, which runs what it cannot batch with the scalar loop).
-    A run whose scenario does not parse, or a batch that raises, is answered run by run by
-    :func:`evaluate`. ``loop_seconds`` of a batched run is its share of the batch's loop time."""
-    from car_tools.batch_run import run_batch
-    from car_tools.scenario import parse_scenario
-
-    rows: list[dict[str, Any] | None] = [None] * len(chunk)
-    parsed: list[tuple[int, Any]] = []
-    for i, (run, path) in enumerate(chunk):
-        try:
-            parsed.append((i, parse_scenario(dict(run.scenario))))
-        except Exception as exc:  # noqa: BLE001 - one failed run is a row
-            rows[i] = {**_base_row(run), "scenario_file": path, "runner": "", **_error_row(exc)}
-    try:
-        with contextlib.redirect_stderr(io.StringIO()):
-            result = run_batch([sc for _, sc in parsed], record=True)
-    except Exception:  # noqa: BLE001 - the scalar loop answers each run by its own rules
-        result = None
-    share = result.loop_seconds / max(1, len(parsed)) if result is not None else 0.0
-    for j, (i, scenario) in enumerate(parsed):
-        run, path = chunk[i]
-        if result is None:
-            rows[i] = {**_base_row(run), **evaluate(run, path)}
-            continue
-        try:
-            row = _row_from_arrays(run, scenario, result.arrays[j], result.guards[j], share)
-        except Exception as exc:  # noqa: BLE001
-            row = _error_row(exc)
-        runner = "batch" if result.mode[j] == "batch" else result.mode[j]
-        rows[i] = {**_base_row(run), "scenario_file": path, "runner": runner, **row}
-    return [r for r in rows if r is not None]
-
-
-def plan_chunks(items: Sequence[tuple[Run, str]], max_chunk: int = 64) -> list[list[tuple[Run, str]]]:
-    """Items grouped by :func:`car_tools.batch_run.group_key` (runs that can share a batch), split
-    into chunks of at most ``max_chunk`` runs, the costliest (steps x runs) first so that workers
-    finish together. A run whose scenario does not parse gets a chunk of its own (its error row)."""
-    from car_tools.batch_run import group_key
-    from car_tools.scenario import parse_scenario
-
-    groups: dict[Any, list[tuple[Run, str]]] = {}
-    cost: dict[Any, int] = {}
-    for item in items:
-        try:
-            scenario = parse_scenario(dict(item[0].scenario))
-            key, steps = group_key(scenario), scenario.steps
-        except Exception:  # noqa: BLE001 - evaluate_chunk writes its error row
-            key, steps = ("unparsed", item[0].run_id), 1
-        groups.setdefault(key, []).append(item)
-        cost[key] = steps
-    chunks: list[tuple[int, list[tuple[Run, str]]]] = []
-    for key, members in groups.items():
-        parts = max(1, math.ceil(len(members) / max_chunk))
-        size = math.ceil(len(members) / parts)
-        for k in range(0, len(members), size):
-            part = members[k:k + size]
-            chunks.append((cost[key] * len(part), part))
-    chunks.sort(key=lambda c: -c[0])
-    return [c for _, c in chunks]
-
-
-def _base_row(run: Run) -> dict[str, Any]:
-    row = {"run_id": run.run_id, "task": run.task, "strategy": run.strategy, "strategy_name": run.strategy_name,
-           "kind": run.kind, "nonideality": run.nonideality, "level": run.level, "seed": run.seed,
-           "success_metric": run.success.metric, "success_threshold": run.success.threshold}
-    row.update(zip(("dx0", "dy0", "dtheta0", "dphi0"), run.start_offset))
-    row.update(run.varied)
-    return row
-
-
-def _work(item: tuple[Run, str]) -> dict[str, Any]:
-    run, path = item
-    return {**_base_row(run), **evaluate(run, path)}
 
 
 def _cell(v: Any) -> str:
@@ -287,132 +163,6 @@ def _bar(total: int, enabled: bool) -> Any:
 
     return tqdm(total=total, disable=not enabled, unit="run", file=sys.stderr, dynamic_ncols=True,
                 bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining} left, {rate_fmt}]")
-
-
-# -- summary ----------------------------------------------------------------------------------------
-def _float(v: str) -> float:
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-def summarise(rows: Sequence[Mapping[str, str]]) -> dict[str, dict[tuple[str, str], dict[str, float]]]:
-    """task -> (strategy, condition) -> {n, success_rate, median, worst} (error = the success metric)."""
-    cells: dict[str, dict[tuple[str, str], list[tuple[bool, float]]]] = {}
-    for r in rows:
-        cond = IDEAL if r["nonideality"] == IDEAL else f"{r['nonideality']}={r['level']}"
-        err = _float(r.get(r.get("success_metric", ""), ""))
-        cells.setdefault(r["task"], {}).setdefault((r["strategy"], cond), []).append(
-            (r.get("success") == "1", err if math.isfinite(err) else math.inf))
-    out: dict[str, dict[tuple[str, str], dict[str, float]]] = {}
-    for task, by in cells.items():
-        out[task] = {}
-        for key, vals in by.items():
-            errs = np.asarray([e for _, e in vals])
-            out[task][key] = {"n": len(vals), "success_rate": sum(s for s, _ in vals) / len(vals),
-                              "median": float(np.median(errs)), "worst": float(np.max(errs))}
-    return out
-
-
-def _order(items: Sequence[str]) -> list[str]:
-    return list(dict.fromkeys(items))
-
-
-def write_summary(out: Path, rows: Sequence[Mapping[str, str]], sweep: Sweep, wall_s: float | None = None
-                  ) -> list[Path]:
-    """``summary.md`` and ``success_<task>.png`` from the rows."""
-    out = Path(out)
-    table = summarise(rows)
-    strat_order = _order([r.strategy for r in sweep.runs])
-    cond_order = _order([r.condition for r in sweep.runs])
-    metric = {r.task: (r.success.metric, r.success.threshold) for r in sweep.runs}
-    lines = ["# car sweep summary", "", " ".join(sweep.description.split()), "",
-             f"{len(rows)} of {len(sweep.runs)} runs finished"
-             + (f" (this call: {wall_s:.1f} s wall)" if wall_s is not None else "") + ".", "",
-             "Cell: success rate, median / worst error (m) of the task's success metric at the strategy's "
-             "steered point. Winner: highest success rate, then lowest median error.", ""]
-    paths = []
-    for task in _order([r.task for r in sweep.runs]):
-        cells = table.get(task, {})
-        if not cells:
-            continue
-        m, thr = metric[task]
-        strats = [s for s in strat_order if any(k[0] == s for k in cells)]
-        conds = [c for c in cond_order if any(k[1] == c for k in cells)]
-        lines += [f"## {task} (success: {m} < {thr:g} m)", "",
-                  "| strategy | " + " | ".join(conds) + " |", "|---|" + "---|" * len(conds)]
-        for s in strats:
-            lines.append(f"| {s} | " + " | ".join(
-                f"{100 * cells[(s, c)]['success_rate']:.0f}%, {cells[(s, c)]['median']:.3g} / "
-                f"{cells[(s, c)]['worst']:.3g}" if (s, c) in cells else "" for c in conds) + " |")
-        winners = []
-        for c in conds:
-            cand = [(-cells[(s, c)]["success_rate"], cells[(s, c)]["median"], s) for s in strats if (s, c) in cells]
-            winners.append(min(cand)[2] if cand else "")
-        lines += ["| **winner** | " + " | ".join(winners) + " |", ""]
-        paths.append(_heat_map(out / f"success_{task}.png", task, strats, conds, cells))
-        errors = {st: [_float(r.get(m, "")) for r in rows if r["task"] == task and r["strategy"] == st]
-                  for st in strats}
-        paths.append(_error_plot(out / f"errors_{task}.png", task, m, thr, errors))
-    md = out / SUMMARY_MD
-    md.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return [md, *paths]
-
-
-def _heat_map(path: Path, task: str, strats: list[str], conds: list[str],
-              cells: Mapping[tuple[str, str], Mapping[str, float]]) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    grid = np.full((len(strats), len(conds)), np.nan)
-    for i, s in enumerate(strats):
-        for j, c in enumerate(conds):
-            if (s, c) in cells:
-                grid[i, j] = cells[(s, c)]["success_rate"]
-    fig = Figure(figsize=(max(5.0, 1.2 + 0.9 * len(conds)), 1.6 + 0.45 * len(strats)), dpi=100)
-    ax = fig.subplots()
-    im = ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto")
-    ax.set_xticks(range(len(conds)), conds, rotation=45, ha="right", fontsize=7)
-    ax.set_yticks(range(len(strats)), strats, fontsize=7)
-    for i in range(len(strats)):
-        for j in range(len(conds)):
-            if np.isfinite(grid[i, j]):
-                ax.text(j, i, f"{100 * grid[i, j]:.0f}", ha="center", va="center", fontsize=7)
-    fig.colorbar(im, ax=ax, label="success rate")
-    ax.set_title(f"{task}: success rate")
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
-
-
-def _error_plot(path: Path, task: str, metric: str, threshold: float, errors: Mapping[str, list[float]]) -> Path:
-    """The distribution of the success metric per strategy (all conditions and seeds; a failed or
-    non-finite run is drawn at the top), log scale, with the success threshold."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    names = list(errors)
-    finite = [e for v in errors.values() for e in v if math.isfinite(e) and e > 0]
-    top = max(finite) * 2 if finite else 1.0
-    data = [np.clip([e if math.isfinite(e) else top for e in errors[s]] or [top], 1e-12, top) for s in names]
-    fig = Figure(figsize=(max(5.0, 1.5 + 0.8 * len(names)), 4.0), dpi=100)
-    ax = fig.subplots()
-    ax.boxplot(data, whis=(0, 100))
-    ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right", fontsize=7)
-    ax.set_yscale("log")
-    ax.axhline(threshold, color="k", ls=":", lw=0.8, label=f"success threshold {threshold:g} m")
-    ax.set_ylabel(f"{metric} (m)")
-    ax.set_title(f"{task}: {metric} over all conditions and seeds")
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
 
 
 # -- the subcommand -------------------------------------------------------------------------------

@@ -245,7 +245,7 @@ def _recorded_vs_simulate(runs) -> tuple[float, bool, list[str]]:
     diff, same, seen = 0.0, True, set()
     for i, run in enumerate(runs):
         with contextlib.redirect_stderr(io.StringIO()):
-            arrays, guards, _d, _s = simulate(run)
+            arrays, guards, _d, _s = simulate(run, truth=True)
         got = result.arrays[i]
         assert set(got) == set(arrays)
         for k in arrays:

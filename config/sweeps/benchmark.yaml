@@ -1,13 +1,15 @@
 description: >-
   The shipped benchmark of issue 12: which law for which task, under which non-ideality. Tracking
-  (circle, sinusoid, figure eight: the three trajectory strategies), path following (the
-  path_circle task: the 7 path followers) and parking (the three park_* scenarios), each
-  non-ideality at two levels, one at a time, 6 seeds (start offsets up to 0.1 m / 0.1 rad, noise
-  seed). Runs are SHORTER than the shipped scenarios to keep the sweep affordable: tracking 15 s
-  (sinusoid 10 s), path following 20 s, parking 30 s (the park_* scenarios run 60 s), so a success
-  here is "converged within that time". 19 task x strategy pairs x 9 conditions x 6 seeds = 1026 runs,
-  16.8 million control steps. Measured with the scalar headless runner, --workers 2, on the 2-core
-  machine shared with other jobs: about 21 min (1026 runs; --limit 40 took 38 s).
+  (circle, sinusoid, figure eight: the chapter's three trajectory laws), path following (a circle of
+  radius 3 m: the chapter's two path laws and the five baselines, MPC included) and parking (the
+  three park_* scenarios: Reeds-Shepp path + input scaling, smooth and non-smooth time-varying
+  feedback), each non-ideality at two levels, one at a time, 6 seeds (start offsets up to 0.1 m /
+  0.1 rad and the noise seed). The controller runs at 100 Hz (control_period 0.01 s, as on a real
+  car; the chapter's figures use 1 ms), the car is integrated by RK4 in 4 substeps of 2.5 ms; LQR is
+  designed at that period. Runs are shorter than the shipped scenarios: tracking 15 s (sinusoid 10
+  s), path following 20 s, parking 30 s (the park_* scenarios run 60 s), so a success here is
+  "converged within that time". 19 task x strategy pairs x 9 conditions x 6 seeds = 1026 runs.
+set: {control_period: 0.01}
 tasks:
   - name: circle
     scenario: fig12_dynfl_circle
@@ -41,7 +43,7 @@ tasks:
       - {name: pure_pursuit, scenario: path_circle_pure_pursuit}
       - {name: stanley, scenario: path_circle_stanley}
       - {name: rear_wheel, scenario: path_circle_rear_wheel_feedback}
-      - {name: lqr, scenario: path_circle_lqr}
+      - {name: lqr, scenario: path_circle_lqr, gains: {period: 0.01}}
       - {name: mpc, scenario: path_circle_mpc}
   - name: park
     set: {duration: 30.0}
