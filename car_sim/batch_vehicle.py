@@ -7,13 +7,16 @@ guards (steering-angle limit, non-finite state, workspace edge), evaluated eleme
 same floating-point operation order as the scalar code. numpy's sin/cos/tan may differ from libm's in
 the last bit, so the batch equals the scalar run to rounding (tests: final states to 1e-9), not bitwise.
 
-Supported per-run actuator options (elementwise): ``speed_limit``, ``steering_rate_limit``,
-``steering_angle_limit``, ``drive_dead_zone``, ``steering_dead_zone``, ``understeer_gradient`` and
-``command_delay`` (a ring buffer of held commands per run). Not supported (``unsupported_reason``
-names them, and :mod:`car_tools.batch_run` then runs the scenario with the scalar runner):
-steering lag, backlash, any sensing noise / bias / quantisation (the scalar RNG is a per-run
-``random.Random``; it could be matched bitwise by drawing from per-run generators in the same
-order, but that is a Python loop per run and step), and models other than ``rear_drive``.
+Every actuator and sensing option of the rear-drive :class:`Vehicle` is simulated, per run:
+``speed_limit``, ``steering_rate_limit``, ``steering_angle_limit``, ``drive_dead_zone``,
+``steering_dead_zone``, ``understeer_gradient``, ``command_delay`` (a ring buffer of held commands),
+``steering_time_constant`` (the first-order lag, its rate recomputed on every RK4 substep as
+``Vehicle.step`` does), ``steering_backlash`` (the actuator angle and the play band,
+:func:`car_sim.actuators.backlash_follow`), and the sensing noise, biases and quantisation
+(:mod:`car_sim.batch_sensing`: each run's own seeded ``random.Random`` Gaussian stream, the same
+numbers in the same order). Only models other than ``rear_drive`` are unsupported
+(``unsupported_reason`` names them, and :mod:`car_tools.batch_run` then runs the scenario with the
+scalar runner).
 """
 from __future__ import annotations
 
@@ -24,21 +27,14 @@ import numpy as np
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds
 from car_sim.actuators import GRAVITY
+from car_sim.batch_sensing import BatchSensor
 from car_sim.vehicle import PHYSICAL_STEERING_LIMIT, VehicleConfig, initial_state_problem
 
 
 def unsupported_reason(config: VehicleConfig) -> str:
     """'' when :class:`BatchVehicle` simulates ``config`` as :class:`Vehicle` does, else why not."""
-    a, n = config.actuators, config.noise
     if config.model != "rear_drive":
         return f"model {config.model}"
-    if a.steering_time_constant > 0:
-        return "steering_time_constant"
-    if a.steering_backlash > 0:
-        return "steering_backlash"
-    if (n.position_std or n.heading_std or n.steering_std or n.x_bias or n.y_bias or n.heading_bias
-            or n.steering_bias or n.position_resolution or n.heading_resolution or n.steering_resolution):
-        return "sensing noise, bias or quantisation"
     return ""
 
 
@@ -75,8 +71,17 @@ class BatchVehicle:
         self.steering_dead_zone = col(lambda c: c.actuators.steering_dead_zone)
         self.understeer = col(lambda c: c.actuators.understeer_gradient)
         self.command_delay = col(lambda c: c.actuators.command_delay)
+        self.time_constant = col(lambda c: c.actuators.steering_time_constant)
+        self.backlash = col(lambda c: c.actuators.steering_backlash)
+        self.lagged = self.time_constant > 0
+        self.has_backlash = self.backlash > 0
+        self._lag_only = self.lagged & ~self.has_backlash
         self.state = np.array(initial_states, dtype=float).reshape(len(configs), 4)
         self.n = len(configs)
+        self.steering_setpoint = self.state[:, 3].copy()   # Vehicle.steering_setpoint (lag model), rad
+        self.actuator_angle = self.state[:, 3].copy()      # Vehicle.actuator_angle (backlash), rad
+        self._lag_gain: tuple[float, np.ndarray] | None = None
+        self.sensor = BatchSensor([c.noise for c in configs])
         self._delay_steps: np.ndarray | None = None
         self.guards = {"steering_singularity": np.zeros(self.n, dtype=np.int64),
                        "steering_angle_bound": np.zeros(self.n, dtype=np.int64),
@@ -85,8 +90,8 @@ class BatchVehicle:
 
     def measure(self) -> np.ndarray:
         """The sensed states ``[N, 4]`` (:meth:`car_sim.vehicle.Vehicle.measure`'s x, y, theta, phi;
-        a copy: the caller may change it)."""
-        return self.state.copy()
+        a new array: the caller may change it), with each run's bias, seeded noise and quantisation."""
+        return self.sensor.measure(self.state)
 
     # -- actuator chain (Vehicle._delayed, step) ----------------------------------------------
     def _delayed(self, v1: np.ndarray, v2: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
@@ -124,10 +129,17 @@ class BatchVehicle:
                              self.wheelbase + self.understeer * v1 * v1 / GRAVITY)
         q0 = self.state
         phi = q0[:, 3]
-        rate = np.maximum(-self.rate_limit, np.minimum(self.rate_limit, v2))      # Vehicle._steering_rate
         lim = self.angle_limit
-        rate = np.where(((phi >= lim) & (rate > 0)) | ((phi <= -lim) & (rate < 0)), 0.0, rate)
-        q = self._integrate(q0, v1, rate, wheelbase, period)
+        rate = self._respect_angle_limit(phi, self._clip_rate(v2))      # Vehicle._steering_rate, no lag
+        setpoints = None
+        if self.lagged.any():
+            setpoints = self._setpoints(v2, period)
+        if self.has_backlash.any():
+            rate = np.where(self.has_backlash, self._backlash_rate(v2, setpoints, period), rate)
+        if self._lag_only.any():
+            q = self._integrate_lagged(q0, v1, rate, setpoints, wheelbase, period)
+        else:
+            q = self._integrate(q0, v1, rate, wheelbase, period)
         over = np.abs(q[:, 3]) > lim
         if over.any():
             self.guards["steering_singularity"] += over & (lim == PHYSICAL_STEERING_LIMIT)
@@ -144,6 +156,69 @@ class BatchVehicle:
             q[keep] = q0[keep]
         self.state = q
         return q
+
+    # -- steering lag and backlash (Vehicle._steering_rate, _backlash_rate) ----------------------
+    def _clip_rate(self, rate: np.ndarray) -> np.ndarray:
+        return np.maximum(-self.rate_limit, np.minimum(self.rate_limit, rate))
+
+    def _respect_angle_limit(self, phi: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        lim = self.angle_limit
+        return np.where(((phi >= lim) & (rate > 0)) | ((phi <= -lim) & (rate < 0)), 0.0, rate)
+
+    def _setpoints(self, v2: np.ndarray, period: float) -> list[np.ndarray]:
+        """The lag's set-point after each RK4 substep (it integrates the rate command over h);
+        the last one is kept. Only the lagged runs read it (the scalar never reads it otherwise)."""
+        h = period / self.substeps
+        sp, out = self.steering_setpoint, []
+        for _ in range(self.substeps):
+            sp = sp + v2 * h
+            out.append(sp)
+        self.steering_setpoint = sp
+        return out
+
+    def _lag_rate(self, setpoint: np.ndarray, angle: np.ndarray, h: float) -> np.ndarray:
+        """The exact first-order response over ``h`` to a held set-point, as a held rate (before the
+        angle limit): ``(setpoint - angle) (1 - exp(-h / tau)) / h``, clipped to the rate limit."""
+        if self._lag_gain is None or self._lag_gain[0] != h:
+            gain = [-math.expm1(-h / t) if t > 0 else 0.0 for t in self.time_constant.tolist()]
+            self._lag_gain = (h, np.array(gain))
+        return self._clip_rate((setpoint - angle) * self._lag_gain[1] / h)
+
+    def _backlash_rate(self, v2: np.ndarray, setpoints: list[np.ndarray] | None, period: float) -> np.ndarray:
+        """Move each actuator through the chain (rate limit, lag, angle limit) and return the wheel
+        rate (rad/s, held over ``period``) that takes phi to where the play band leaves it."""
+        a = self.actuator_angle
+        moved = a + self._respect_angle_limit(a, self._clip_rate(v2)) * period
+        if setpoints is not None:
+            h = period / self.substeps
+            b = a
+            for sp in setpoints:
+                b = b + self._respect_angle_limit(b, self._lag_rate(sp, b, h)) * h
+            moved = np.where(self.lagged, b, moved)
+        lim = self.angle_limit
+        moved = np.maximum(-lim, np.minimum(lim, moved))
+        self.actuator_angle = np.where(self.has_backlash, moved, a)
+        phi = self.state[:, 3]
+        half = 0.5 * self.backlash       # car_sim.actuators.backlash_follow, elementwise
+        wheel = np.where(moved - phi > half, moved - half, np.where(moved - phi < -half, moved + half, phi))
+        wheel = np.maximum(-lim, np.minimum(lim, wheel))
+        return (wheel - phi) / period
+
+    def _integrate_lagged(self, q: np.ndarray, v1: np.ndarray, rate: np.ndarray, setpoints: list[np.ndarray],
+                          wheelbase: np.ndarray, period: float) -> np.ndarray:
+        """The lagged runs (no backlash): the rate recomputed on every RK4 substep from the substep's
+        phi (``Vehicle.step``'s lag branch, never the arc); the other runs as :meth:`_integrate`."""
+        lag = self._lag_only
+        h = period / self.substeps
+        x, y, th, ph = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+        for sp in setpoints:
+            v2 = np.where(lag, self._respect_angle_limit(ph, self._lag_rate(sp, ph, h)), rate)
+            x, y, th, ph = _rk4(x, y, th, ph, v1, v2, wheelbase, h)
+        out = np.column_stack((x, y, th, ph))
+        arc = ~lag & (rate == 0.0)
+        if arc.any():
+            out = np.where(arc[:, None], _arc(q, v1, wheelbase, period), out)
+        return out
 
     def _integrate(self, q: np.ndarray, v1: np.ndarray, v2: np.ndarray, wheelbase: np.ndarray,
                    duration: float) -> np.ndarray:
