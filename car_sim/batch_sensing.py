@@ -57,9 +57,10 @@ class GaussStreams:
         u = [g.random(2 * p) for g, p in zip(self._gens, pairs)]
         flat = np.concatenate(u) if u else np.zeros(0)
         x2pi = (flat[0::2] * TWOPI).tolist()
-        g2rad = np.sqrt(-2.0 * np.array(list(map(math.log, (1.0 - flat[1::2]).tolist()))))
-        cos = np.array(list(map(math.cos, x2pi))) * g2rad
-        sin = np.array(list(map(math.sin, x2pi))) * g2rad
+        m = len(x2pi)
+        g2rad = np.sqrt(-2.0 * np.fromiter(map(math.log, (1.0 - flat[1::2]).tolist()), float, m))
+        cos = np.fromiter(map(math.cos, x2pi), float, m) * g2rad
+        sin = np.fromiter(map(math.sin, x2pi), float, m) * g2rad
         z = np.empty(2 * len(cos))
         z[0::2], z[1::2] = cos, sin
         out, at = [], 0
