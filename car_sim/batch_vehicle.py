@@ -163,6 +163,8 @@ class BatchVehicle:
 
     def _respect_angle_limit(self, phi: np.ndarray, rate: np.ndarray) -> np.ndarray:
         lim = self.angle_limit
+        if not np.any(np.abs(phi) >= lim):   # no run at its limit (the common case): nothing to hold
+            return rate
         return np.where(((phi >= lim) & (rate > 0)) | ((phi <= -lim) & (rate < 0)), 0.0, rate)
 
     def _setpoints(self, v2: np.ndarray, period: float) -> list[np.ndarray]:
@@ -210,11 +212,11 @@ class BatchVehicle:
         phi (``Vehicle.step``'s lag branch, never the arc); the other runs as :meth:`_integrate`."""
         lag = self._lag_only
         h = period / self.substeps
-        x, y, th, ph = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+        z = np.ascontiguousarray(q.T)
         for sp in setpoints:
-            v2 = np.where(lag, self._respect_angle_limit(ph, self._lag_rate(sp, ph, h)), rate)
-            x, y, th, ph = _rk4(x, y, th, ph, v1, v2, wheelbase, h)
-        out = np.column_stack((x, y, th, ph))
+            v2 = np.where(lag, self._respect_angle_limit(z[3], self._lag_rate(sp, z[3], h)), rate)
+            z = _rk4(z, v1, v2, wheelbase, h)
+        out = z.T
         arc = ~lag & (rate == 0.0)
         if arc.any():
             out = np.where(arc[:, None], _arc(q, v1, wheelbase, period), out)
@@ -227,34 +229,37 @@ class BatchVehicle:
         any_arc = bool(arc.any())
         if any_arc and bool(arc.all()):
             return _arc(q, v1, wheelbase, duration)
-        x, y, th, ph = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+        z = np.ascontiguousarray(q.T)
         h = duration / self.substeps
         for _ in range(self.substeps):
-            x, y, th, ph = _rk4(x, y, th, ph, v1, v2, wheelbase, h)
-        out = np.column_stack((x, y, th, ph))
+            z = _rk4(z, v1, v2, wheelbase, h)
+        out = z.T
         if any_arc:   # both branches on every run, each run's own selected (cheaper than masking)
             out = np.where(arc[:, None], _arc(q, v1, wheelbase, duration), out)
         return out
 
 
-def _f(x: np.ndarray, y: np.ndarray, th: np.ndarray, ph: np.ndarray, v1: np.ndarray, v2: np.ndarray,
-       wheelbase: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (4), :func:`car_sim.models.rear_drive`, elementwise."""
-    return (np.cos(th) * v1, np.sin(th) * v1, np.tan(ph) / wheelbase * v1, v2)
+def _f(z: np.ndarray, v1: np.ndarray, v2: np.ndarray, wheelbase: np.ndarray) -> np.ndarray:
+    """Eq. (4), :func:`car_sim.models.rear_drive`, elementwise: the derivatives ``[4, N]`` of the
+    states ``z`` [4, N] (rows x, y, theta, phi)."""
+    k = np.empty_like(z)
+    np.multiply(np.cos(z[2]), v1, out=k[0])
+    np.multiply(np.sin(z[2]), v1, out=k[1])
+    np.multiply(np.tan(z[3]) / wheelbase, v1, out=k[2])
+    k[3] = v2
+    return k
 
 
-def _rk4(x: np.ndarray, y: np.ndarray, th: np.ndarray, ph: np.ndarray, v1: np.ndarray, v2: np.ndarray,
-         wheelbase: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`car_sim.integrate.rk4_step`, elementwise, in the same operation order."""
-    k1 = _f(x, y, th, ph, v1, v2, wheelbase)
-    k2 = _f(x + 0.5 * h * k1[0], y + 0.5 * h * k1[1], th + 0.5 * h * k1[2], ph + 0.5 * h * k1[3], v1, v2, wheelbase)
-    k3 = _f(x + 0.5 * h * k2[0], y + 0.5 * h * k2[1], th + 0.5 * h * k2[2], ph + 0.5 * h * k2[3], v1, v2, wheelbase)
-    k4 = _f(x + h * k3[0], y + h * k3[1], th + h * k3[2], ph + h * k3[3], v1, v2, wheelbase)
+def _rk4(z: np.ndarray, v1: np.ndarray, v2: np.ndarray, wheelbase: np.ndarray, h: float) -> np.ndarray:
+    """:func:`car_sim.integrate.rk4_step` on the states ``z`` [4, N], elementwise, in the same
+    operation order (``x + 0.5 * h * k[0]`` is ``x + (0.5 h) k[0]``: one array operation per stage
+    for all four rows)."""
+    k1 = _f(z, v1, v2, wheelbase)
+    k2 = _f(z + 0.5 * h * k1, v1, v2, wheelbase)
+    k3 = _f(z + 0.5 * h * k2, v1, v2, wheelbase)
+    k4 = _f(z + h * k3, v1, v2, wheelbase)
     s = h / 6.0
-    return (x + s * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-            y + s * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
-            th + s * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]),
-            ph + s * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3]))
+    return z + s * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def _arc(q: np.ndarray, v1: np.ndarray, wheelbase: np.ndarray, h: float) -> np.ndarray:
