@@ -74,11 +74,12 @@ def test_one_run_and_unsupported_vehicle_falls_back_to_scalar():
     runs = _approxlin_runs(STARTS[:1], duration=0.5)
     one = run_batch(runs)
     assert one.mode == ["batch"]
-    noisy = dataclasses.replace(runs[0], vehicle=realistic(runs[0].vehicle))
-    assert unsupported_reason(noisy.vehicle)
-    mixed = run_batch([noisy, runs[0]])
-    assert mixed.mode[0].startswith("scalar") and mixed.mode[1] == "batch"
-    scalar = _scalar_final(noisy)
+    front = dataclasses.replace(runs[0], vehicle=dataclasses.replace(runs[0].vehicle, model="front_drive"))
+    assert unsupported_reason(front.vehicle) == "model front_drive"
+    assert unsupported_reason(realistic(runs[0].vehicle)) == ""    # lag, noise, bias: batched
+    mixed = run_batch([front, runs[0]])
+    assert mixed.mode == ["scalar: vehicle: model front_drive", "batch"]
+    scalar = _scalar_final(front)
     for k in FINAL_KEYS:
         assert mixed.final[k][0] == scalar[k]          # the scalar runner itself
         assert mixed.final[k][1] == one.final[k][0]    # batch of 2 == batch of 1
