@@ -141,26 +141,37 @@ def evaluate_chunk(chunk: Sequence[tuple[Run, str]]) -> list[dict[str, Any]]:
     return [r for r in rows if r is not None]
 
 
+#: Runs per chunk of a group the batch path cannot take (its strategy has no batch law): small,
+#: so that the workers share the scalar runs.
+SCALAR_CHUNK = 8
+
+
 def plan_chunks(items: Sequence[tuple[Run, str]], max_chunk: int = 64) -> list[list[tuple[Run, str]]]:
     """Items grouped by :func:`car_tools.batch_run.group_key` (runs that can share a batch), split
-    into chunks of at most ``max_chunk`` runs, the costliest (steps x runs) first so that workers
-    finish together. A run whose scenario does not parse gets a chunk of its own (its error row)."""
+    into chunks of at most ``max_chunk`` runs (:data:`SCALAR_CHUNK` for a group whose strategy has
+    no batch law), the costliest (steps x runs) first so that workers finish together. A run whose
+    scenario does not parse gets a chunk of its own (its error row)."""
     from car_tools.batch_run import group_key
     from car_tools.scenario import parse_scenario
 
     groups: dict[Any, list[tuple[Run, str]]] = {}
     cost: dict[Any, int] = {}
+    size_of: dict[Any, int] = {}
     for item in items:
         try:
             scenario = parse_scenario(dict(item[0].scenario))
             key, steps = group_key(scenario), scenario.steps
+            if key not in size_of:
+                law = getattr(strategy_class(scenario.strategy.name), "batch_command", None)
+                size_of[key] = max_chunk if callable(law) else min(max_chunk, SCALAR_CHUNK)
         except Exception:  # noqa: BLE001 - evaluate_chunk writes its error row
             key, steps = ("unparsed", item[0].run_id), 1
+            size_of[key] = 1
         groups.setdefault(key, []).append(item)
         cost[key] = steps
     chunks: list[tuple[int, list[tuple[Run, str]]]] = []
     for key, members in groups.items():
-        parts = max(1, math.ceil(len(members) / max_chunk))
+        parts = max(1, math.ceil(len(members) / size_of[key]))
         size = math.ceil(len(members) / parts)
         for k in range(0, len(members), size):
             part = members[k:k + size]
