@@ -20,6 +20,10 @@ setup(
     # ROS 2 (rclpy, message packages) is deliberately not listed: on a full ROS install it comes
     # from the system; in a plain venv requirements-ros.txt installs the PyPI wheels.
     install_requires=["numpy", "matplotlib", "pyyaml", "mcap"],
+    # `car sweep --executor ray` (car_tools/sweep_ray.py): `pip install '.[ray]'`. Pinned exactly: the
+    # driver and every node of a cluster must run the same Ray, and Ray's init options change between
+    # releases (2.54 removed local_mode). 2.61.0: a cp311 manylinux wheel of 81 MB, 246 MB installed.
+    extras_require={"ray": ["ray==2.61.0"]},
     zip_safe=True,
     maintainer="car_like_robot developers",
     maintainer_email="dev@car-like-robot.invalid",
