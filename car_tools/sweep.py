@@ -21,7 +21,7 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -88,6 +88,11 @@ def _work(item: tuple[Run, str]) -> dict[str, Any]:
     return {**_base_row(run), **evaluate(run, path)}
 
 
+def _work_chunk(chunk: Sequence[tuple[Run, str]]) -> list[dict[str, Any]]:
+    """The rows of a chunk of runs, in the chunk's order: one Ray task of ``--executor ray``."""
+    return [_work(item) for item in chunk]
+
+
 def _cell(v: Any) -> str:
     if v is None:
         return ""
@@ -110,10 +115,11 @@ def read_rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def run_sweep(sweep: Sweep, out: Path, limit: int | None = None, workers: int = 2, progress: bool = True
-              ) -> tuple[int, int, float]:
+def run_sweep(sweep: Sweep, out: Path, limit: int | None = None, workers: int = 2, progress: bool = True,
+              executor: str = "local", address: str | None = None) -> tuple[int, int, float]:
     """Write the scenarios, run the unfinished ones (the first ``limit`` of the sweep), append rows.
-    Returns (runs done now, runs skipped as finished, wall seconds)."""
+    ``executor="ray"``: Ray tasks over chunks of runs (:func:`_ray_rows`). Returns (runs done now,
+    runs skipped as finished, wall seconds)."""
     out = Path(out)
     (out / "scenarios").mkdir(parents=True, exist_ok=True)
     runs = sweep.runs if limit is None else sweep.runs[:limit]
@@ -140,7 +146,9 @@ def run_sweep(sweep: Sweep, out: Path, limit: int | None = None, workers: int = 
             writer.writeheader()
             fh.flush()
         bar = _bar(len(todo), progress)
-        if workers <= 1 or len(todo) <= 1:
+        if executor == "ray" and todo:
+            results, pool = _ray_rows(todo, workers, address), None
+        elif workers <= 1 or len(todo) <= 1:
             results = map(_work, todo)
             pool = None
         else:
@@ -155,11 +163,32 @@ def run_sweep(sweep: Sweep, out: Path, limit: int | None = None, workers: int = 
                 bar.update(1)
         finally:
             bar.close()
+            if hasattr(results, "close"):
+                results.close()  # --executor ray: cancel the tasks left, stop the Ray it started
             if pool is not None:
                 pool.terminate()
                 pool.join()
     sort_rows(csv_path, [r.run_id for r in sweep.runs], cols)
     return len(todo), len(runs) - len(todo), time.perf_counter() - start
+
+
+# -- --executor ray (car_tools/sweep_ray.py; Ray imported only there) --------------------------------
+#: At most this many runs in one Ray task (fewer for a short sweep: about 4 chunks per worker).
+RAY_CHUNK_RUNS = 16
+
+
+def _ray_rows(todo: Sequence[tuple[Run, str]], workers: int, address: str | None) -> Iterator[dict[str, Any]]:
+    """The rows of ``todo`` as Ray tasks over chunks of runs, as the chunks finish: a local Ray of
+    ``workers`` CPUs, or the cluster at ``address`` (chunk size from ``workers`` there too)."""
+    from car_tools.sweep_ray import map_chunks
+
+    size = max(1, min(RAY_CHUNK_RUNS, math.ceil(len(todo) / (4 * workers))))
+    chunks = [list(todo[i:i + size]) for i in range(0, len(todo), size)]
+    rows = map_chunks(_work_chunk, chunks, address, None if address else workers,
+                      log=lambda line: print(line, file=sys.stderr))
+    with contextlib.closing(rows):
+        for chunk_rows in rows:
+            yield from chunk_rows
 
 
 def sort_rows(path: Path, order: Sequence[str], cols: Sequence[str]) -> None:
@@ -316,6 +345,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--limit", type=int, default=None, help="run only the first N runs of the sweep")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="local (default): --workers processes here; ray: Ray tasks over chunks of runs "
+                             "(pip install '.[ray]'), on a local Ray of --workers CPUs or the cluster at --address")
+    parser.add_argument("--address", default=None,
+                        help="with --executor ray: the Ray cluster (HOST:6379, auto, ray://HOST:10001); "
+                             "default: start a local Ray and stop it at the end")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -325,14 +360,17 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--workers must be in [1, 256], got {args.workers}")
     if args.out.exists() and not args.out.is_dir():
         raise ValueError(f"--out {args.out} is a file, not a folder")
+    if args.address is not None and args.executor != "ray":
+        raise ValueError("--address is for --executor ray")
     sweep = load_sweep(args.spec)
     n = len(sweep.runs) if args.limit is None else min(args.limit, len(sweep.runs))
     print(f"car sweep: {len(sweep.runs)} runs in {args.spec}, {n} selected, all scenarios checked", file=sys.stderr)
-    done, skipped, wall = run_sweep(sweep, args.out, args.limit, args.workers, progress=not args.no_progress)
+    done, skipped, wall = run_sweep(sweep, args.out, args.limit, args.workers, progress=not args.no_progress,
+                                    executor=args.executor, address=args.address)
     rows = read_rows(args.out / RUNS_CSV)
     paths = write_summary(args.out, rows, sweep, wall)
     failed = sum(1 for r in rows if r.get("status") != "ok")
     rate = done / wall if wall > 0 and done else 0.0
-    print(f"car sweep: {done} runs in {wall:.1f} s ({rate:.2f} runs/s, {args.workers} workers), "
+    print(f"car sweep: {done} runs in {wall:.1f} s ({rate:.2f} runs/s, {args.workers} workers, {args.executor}), "
           f"{skipped} already done, {failed} failed; wrote {', '.join(str(p) for p in paths)}")
     return 0
