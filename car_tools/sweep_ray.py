@@ -28,9 +28,9 @@ Where the tasks run:
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
-import sys
 import time
 from typing import Any, Callable, Iterable, Iterator, Sequence
 
@@ -40,8 +40,8 @@ INSTALL_HINT = "pip install '.[ray]'"
 PACKAGES = ("car_common", "car_bag", "car_sim", "car_control", "car_tools")
 #: Not uploaded with :data:`PACKAGES`.
 EXCLUDES = ["__pycache__", "*.pyc"]
-#: The environment of a Ray that :func:`map_chunks` starts on this machine (set before ``import ray``;
-#: the values already in the environment win). The second keeps every Ray socket on 127.0.0.1.
+#: The environment of a Ray that :func:`map_chunks` starts on this machine, while it starts (the values
+#: already in the environment win). The second keeps every Ray socket on 127.0.0.1.
 LOCAL_ENV = {"RAY_USAGE_STATS_ENABLED": "0", "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
 
 _END = object()
@@ -99,25 +99,39 @@ def map_chunks(fn: Callable[[Chunk], Rows], chunks: Iterable[Chunk], address: st
         raise ValueError(f"num_cpus must be >= 1, got {num_cpus}")
     if address is not None and num_cpus is not None:
         raise ValueError("num_cpus is for the local Ray only: a cluster (address) has its own CPUs")
-    if address is None and "ray" not in sys.modules:
-        for key, value in LOCAL_ENV.items():
-            os.environ.setdefault(key, value)
     ray = import_ray()
     return _map(ray, fn, chunks, address, num_cpus, runtime_env, max_in_flight, log)
+
+
+@contextlib.contextmanager
+def _local_environment(ray: Any) -> Iterator[None]:
+    """:data:`LOCAL_ENV` while a local Ray starts (its processes inherit it), then the old values.
+    Ray reads the loopback switch when ``ray`` is imported (``ray_constants.ENABLE_RAY_CLUSTER``), so
+    that constant follows the switch for the start too (the process may connect to a cluster later)."""
+    old = {key: os.environ.get(key) for key in LOCAL_ENV}
+    for key, value in LOCAL_ENV.items():
+        os.environ.setdefault(key, value)
+    constants = getattr(getattr(ray, "_private", None), "ray_constants", None)
+    saved = getattr(constants, "ENABLE_RAY_CLUSTER", None)
+    if saved is not None:
+        constants.ENABLE_RAY_CLUSTER = os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"].lower() in ("1", "true")
+    try:
+        yield
+    finally:
+        if saved is not None:
+            constants.ENABLE_RAY_CLUSTER = saved
+        for key, value in old.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
 
 def _init(ray: Any, address: str | None, num_cpus: int | None, runtime_env: dict[str, Any] | None) -> None:
     common = dict(include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
     if address is None:
-        constants = getattr(getattr(ray, "_private", None), "ray_constants", None)
-        saved = getattr(constants, "ENABLE_RAY_CLUSTER", None)
-        if constants is not None and saved and os.environ.get("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER") == "0":
-            constants.ENABLE_RAY_CLUSTER = False  # Ray was imported before the switch was set: apply it
-        try:
+        with _local_environment(ray):
             ray.init(address="local", num_cpus=num_cpus, runtime_env=runtime_env, **common)
-        finally:
-            if constants is not None and saved is not None:
-                constants.ENABLE_RAY_CLUSTER = saved
     else:
         try:
             ray.init(address=address, runtime_env=cluster_runtime_env(runtime_env), **common)
