@@ -23,7 +23,13 @@ Where the tasks run:
   ``runtime_env`` ``py_modules`` upload, so the cluster runs exactly the driver's code; their
   third-party requirements (numpy, pyyaml, osqp, ompl, ...: requirements.txt) and the same Ray and
   Python must be installed on every node (simplest: ``pip install '.[ray]'`` of the same checkout).
-  The same numpy release on every node keeps the rows bit-identical to a local sweep.
+  The same numpy release on every node keeps the rows bit-identical to a local sweep. Checked with
+  a head node run from a virtual environment without this package (only its requirements and Ray):
+  the workers imported ``car_tools`` from the upload, and the rows equalled the local executor's.
+  An address where no cluster answers: ``ray.init`` keeps retrying for minutes (Ctrl-C stops it).
+  A cluster bound to the loopback (``ray start --head --node-ip-address 127.0.0.1`` with
+  ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``) needs that variable in the driver's environment too, or
+  ``ray.init`` rewrites ``127.0.0.1`` to this machine's network address and waits there.
 - Ray already initialised by the caller: used as it is, and left running.
 """
 from __future__ import annotations
@@ -58,8 +64,8 @@ def import_ray() -> Any:
     try:
         import ray
     except ImportError as exc:
-        raise RayNotInstalledError(f"--executor ray needs Ray, an optional extra of this package: {INSTALL_HINT} "
-                              f"(or: pip install -e '.[ray]' in a checkout); {exc}") from exc
+        raise RayNotInstalledError(f"--executor ray needs Ray, an optional extra of this package: "
+                                   f"{INSTALL_HINT} (or: pip install -e '.[ray]' in a checkout); {exc}") from exc
     return ray
 
 
