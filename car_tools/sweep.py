@@ -14,6 +14,7 @@ and ``DIR/errors_<task>.png`` (error distribution per strategy).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import os
 import sys
@@ -117,16 +118,20 @@ def map_chunks(chunks: Sequence[Sequence[tuple[Run, str]]], workers: int, execut
     """
     if not chunks:
         return
+    from car_tools.batch_run import EXACT_NUMPY_ENV
+
     if executor == "ray":
         from car_tools.sweep_ray import map_chunks as ray_map_chunks
 
-        yield from ray_map_chunks(evaluate_chunk, list(chunks), address=address, num_cpus=workers)
+        rows = ray_map_chunks(evaluate_chunk, list(chunks), address, None if address else workers,
+                              runtime_env={"env_vars": dict(EXACT_NUMPY_ENV)},
+                              log=lambda line: print(line, file=sys.stderr))
+        with contextlib.closing(rows):
+            yield from rows
         return
     if executor != "local":
         raise ValueError(f"executor must be local or ray, got {executor!r}")
     import multiprocessing
-
-    from car_tools.batch_run import EXACT_NUMPY_ENV
 
     saved = {k: os.environ.get(k) for k in EXACT_NUMPY_ENV}
     os.environ.update(EXACT_NUMPY_ENV)   # inherited by the spawned workers (numpy reads it at import)
@@ -193,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     n = len(sweep.runs) if args.limit is None else min(args.limit, len(sweep.runs))
     print(f"car sweep: {len(sweep.runs)} runs in {args.spec}, {n} selected, all scenarios checked", file=sys.stderr)
     if args.address is not None and args.executor != "ray":
-        raise ValueError("--address needs --executor ray")
+        raise ValueError("--address is for --executor ray")
     done, skipped, wall = run_sweep(sweep, args.out, args.limit, args.workers, progress=not args.no_progress,
                                     executor=args.executor, address=args.address)
     rows = read_rows(args.out / RUNS_CSV)
