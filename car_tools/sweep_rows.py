@@ -151,6 +151,7 @@ def plan_chunks(items: Sequence[tuple[Run, str]], max_chunk: int = 64) -> list[l
     into chunks of at most ``max_chunk`` runs (:data:`SCALAR_CHUNK` for a group whose strategy has
     no batch law), the costliest (steps x runs) first so that workers finish together. A run whose
     scenario does not parse gets a chunk of its own (its error row)."""
+    from car_control.strategies import strategy_class
     from car_tools.batch_run import group_key
     from car_tools.scenario import parse_scenario
 
@@ -160,13 +161,14 @@ def plan_chunks(items: Sequence[tuple[Run, str]], max_chunk: int = 64) -> list[l
     for item in items:
         try:
             scenario = parse_scenario(dict(item[0].scenario))
+        except Exception:  # noqa: BLE001 - evaluate_chunk writes its error row
+            key, steps = ("unparsed", item[0].run_id), 1
+            size_of[key] = 1
+        else:
             key, steps = group_key(scenario), scenario.steps
             if key not in size_of:
                 law = getattr(strategy_class(scenario.strategy.name), "batch_command", None)
                 size_of[key] = max_chunk if callable(law) else min(max_chunk, SCALAR_CHUNK)
-        except Exception:  # noqa: BLE001 - evaluate_chunk writes its error row
-            key, steps = ("unparsed", item[0].run_id), 1
-            size_of[key] = 1
         groups.setdefault(key, []).append(item)
         cost[key] = steps
     chunks: list[tuple[int, list[tuple[Run, str]]]] = []

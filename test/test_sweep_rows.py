@@ -76,3 +76,24 @@ def test_batch_rows_equal_scalar_rows():
     if not got["exact"]:
         pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
     assert got["bad"] == [], got["bad"]
+
+
+def test_plan_chunks_groups_batchable_runs_and_splits_scalar_ones():
+    """Runs of one batch group share chunks (up to max_chunk); a strategy without a batch law (MPC)
+    goes in chunks of SCALAR_CHUNK, so the workers share its slow scalar runs; costliest first."""
+    from car_tools.sweep_rows import SCALAR_CHUNK
+
+    spec = copy.deepcopy(BATCH_SPEC)
+    spec["tasks"][1]["strategies"].append({"name": "mpc", "scenario": "path_circle_mpc"})
+    spec["seeds"]["count"] = 4                    # 3 conditions x 4 seeds = 12 runs per pair
+    items = [(run, "") for run in expand(spec).runs]
+    chunks = plan_chunks(items, max_chunk=64)
+    by = {}
+    for c in chunks:
+        by.setdefault(c[0][0].strategy, []).append(len(c))
+        assert len({it[0].strategy for it in c}) == 1
+    assert by["approxlin"] == [12] and by["rwf"] == [12]
+    assert sorted(by["mpc"]) == [6, 6] and max(by["mpc"]) <= SCALAR_CHUNK
+    assert sum(len(c) for c in chunks) == len(items)
+    steps = [sum(it[0].scenario["duration"] for it in c) for c in chunks]
+    assert steps == sorted(steps, reverse=True)
