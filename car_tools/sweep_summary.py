@@ -39,6 +39,52 @@ def summarise(rows: Sequence[Mapping[str, str]]) -> dict[str, dict[tuple[str, st
     return out
 
 
+#: A strategy "breaks" under a condition when its success rate there falls below this, while it
+#: succeeds at least this often in the ideal condition.
+BREAK_RATE = 0.5
+
+
+def lessons(cells: Mapping[tuple[str, str], Mapping[str, float]], strats: Sequence[str], conds: Sequence[str]
+            ) -> list[str]:
+    """What one task's table teaches, as sentences computed from its cells: the strategy to pick
+    (highest success rate over all conditions, then lowest median error), the most robust one
+    (highest worst-condition success rate), and for each strategy the conditions that break it."""
+    def overall(s: str) -> tuple[float, float, float]:
+        mine = [cells[(s, c)] for c in conds if (s, c) in cells]
+        n = sum(m["n"] for m in mine)
+        rate = sum(m["success_rate"] * m["n"] for m in mine) / n if n else 0.0
+        worst = min((m["success_rate"] for m in mine), default=0.0)
+        median = float(np.median([m["median"] for m in mine])) if mine else math.inf
+        return rate, worst, median
+
+    stats = {s: overall(s) for s in strats}
+    if not stats:
+        return []
+    pick = min(strats, key=lambda s: (-stats[s][0], stats[s][2]))
+    robust = min(strats, key=lambda s: (-stats[s][1], -stats[s][0], stats[s][2]))
+    out = [f"- **Pick {pick}**: {100 * stats[pick][0]:.0f}% of all its runs succeed "
+           f"(median error over the conditions {stats[pick][2]:.3g} m)."]
+    if robust != pick:
+        out.append(f"- **Most robust: {robust}**: at least {100 * stats[robust][1]:.0f}% success under every "
+                   f"condition ({pick}: {100 * stats[pick][1]:.0f}%).")
+    for s in strats:
+        ideal = cells.get((s, IDEAL))
+        if ideal is None:
+            continue
+        if ideal["success_rate"] < BREAK_RATE:
+            out.append(f"- {s} fails already in the ideal condition ({100 * ideal['success_rate']:.0f}% success, "
+                       f"median {ideal['median']:.3g} m): its gains or the run length do not suit this task.")
+            continue
+        broken = [(c, cells[(s, c)]) for c in conds if c != IDEAL and (s, c) in cells
+                  and cells[(s, c)]["success_rate"] < BREAK_RATE]
+        if broken:
+            out.append(f"- {s} breaks under " + ", ".join(
+                f"{c} ({100 * m['success_rate']:.0f}%, median {m['median']:.3g} m)" for c, m in broken) + ".")
+        else:
+            out.append(f"- {s} holds under every condition here (worst {100 * stats[s][1]:.0f}% success).")
+    return out
+
+
 def _order(items: Sequence[str]) -> list[str]:
     return list(dict.fromkeys(items))
 
@@ -74,7 +120,8 @@ def write_summary(out: Path, rows: Sequence[Mapping[str, str]], sweep: Sweep, wa
         for c in conds:
             cand = [(-cells[(s, c)]["success_rate"], cells[(s, c)]["median"], s) for s in strats if (s, c) in cells]
             winners.append(min(cand)[2] if cand else "")
-        lines += ["| **winner** | " + " | ".join(winners) + " |", ""]
+        lines += ["| **winner** | " + " | ".join(winners) + " |", "", "What it teaches:", "",
+                  *lessons(cells, strats, conds), ""]
         paths.append(_heat_map(out / f"success_{task}.png", task, strats, conds, cells))
         errors = {st: [_float(r.get(m, "")) for r in rows if r["task"] == task and r["strategy"] == st]
                   for st in strats}
