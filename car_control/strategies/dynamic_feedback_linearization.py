@@ -35,12 +35,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
+
+import numpy as np
 
 from car_control.chained import STEERING_MARGIN, chained_inputs_to_car, clamp_steering, guarded_chained_state
 from car_control.chained_general import ChainedOutputMap, advance_integrator_chain
 from car_control.reference.flat_output import car_reference, tracking_errors
 from car_control.reference.kinds import ReferenceKind
+from car_control.strategies._batch_chained import (
+    chained_inputs_to_cars,
+    clamp_steerings,
+    distinct_references,
+    guarded_chained_states,
+    libm_pow,
+    per_run,
+)
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 
 
@@ -184,6 +194,107 @@ class DynamicFeedbackLinearization(Strategy):
             return StrategyOutput(0.0, 0.0, {k: v for k, v in diagnostics.items() if math.isfinite(v)},
                                   guard=" ".join(guards))
         return StrategyOutput(v1, v2, diagnostics, guard=" ".join(guards))
+
+    # -- the batch path (N runs at once, numpy) ---------------------------------------------------
+    def batch_command(self, t: float, states: np.ndarray, references: Sequence[Any]
+                      ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`command` for N runs at once: ``(v1[N], v2[N], guards)`` (numpy, same formulas and
+        operation order as (42)-(44) / (51)-(52); no diagnostics).
+
+        Each run keeps its compensator (xi1, xi2), the held xi2' and the previous time, updated as
+        :meth:`_advance` / :meth:`_threshold` do; :meth:`batch_reset` forgets them. The ``general``
+        form (Proposition 1) has no batch path: NotImplementedError (the runner then uses
+        :meth:`command`).
+        """
+        g = self.gains
+        if g.form == "general":
+            raise NotImplementedError("dynamic_feedback_linearization form general has no batch path")
+        ell = self.wheelbase
+        objects, index = distinct_references(self, references)
+        rows = []
+        for reference in objects:   # one sample per distinct reference
+            s = reference.sample(t)
+            if g.form == "car":
+                speed = car_reference(s, ell).v1
+                accel = (s.dx * s.ddx + s.dy * s.ddy) / speed if speed != 0.0 else 0.0   # (52) at t0
+            else:
+                speed, accel = s.dx, s.ddx                                               # (44) at t0
+            rows.append((s.x, s.dx, s.ddx, s.dddx, s.y, s.dy, s.ddy, s.dddy, float(s.direction), speed, accel))
+        ref = per_run(rows, index)
+        zd1, zd2 = (ref[:, 0], ref[:, 1], ref[:, 2], ref[:, 3]), (ref[:, 4], ref[:, 5], ref[:, 6], ref[:, 7])
+        xi1, xi2, reset_rows = self._batch_compensator(t, len(states), ref[:, 9], ref[:, 10], ref[:, 8])
+        guards = {"xi1_reset": reset_rows}
+        if g.form == "car":
+            x, y, theta = states[:, 0], states[:, 1], states[:, 2]
+            phi_c, guards["steering_singularity"] = clamp_steerings(states[:, 3])
+            c, sn = np.cos(theta), np.sin(theta)
+            tp = np.tan(phi_c)
+            cp2 = libm_pow(np.cos(phi_c), 2)
+            r1 = self._batch_r(zd1, (x, xi1 * c, -xi1 * xi1 * tp * sn / ell + xi2 * c))      # (52), (43)
+            r2 = self._batch_r(zd2, (y, xi1 * sn, xi1 * xi1 * tp * c / ell + xi2 * sn))
+            v1 = xi1                                                                       # (51)
+            v2 = (-3.0 * xi2 * cp2 * tp / xi1 - ell * r1 * cp2 * sn / (xi1 * xi1)
+                  + ell * r2 * cp2 * c / (xi1 * xi1))
+            rate = xi1 * xi1 * xi1 * tp * tp / (ell * ell) + r1 * c + r2 * sn
+        else:
+            xc, theta_c, phi_c, guards["chained_singularity"], guards["steering_singularity"] = \
+                guarded_chained_states(states, ell, g.chained_margin)
+            r1 = self._batch_r(zd1, (xc[0], xi1, xi2))                                     # (44), (43)
+            r2 = self._batch_r(zd2, (xc[3], xc[2] * xi1, xc[1] * xi1 * xi1 + xc[2] * xi2))
+            u2 = (r2 - xc[2] * r1 - 3.0 * xc[1] * xi1 * xi2) / (xi1 * xi1)                  # (42)
+            rate = r1
+            v1, v2 = chained_inputs_to_cars(xi1, u2, theta_c, phi_c, ell)                  # (9)
+        st = self._batch
+        st["rate"] = rate
+        bad = ~(np.isfinite(xi1) & np.isfinite(xi2) & np.isfinite(rate))
+        if bad.any():   # never carry a non-finite compensator state into the next call
+            st["none"] = st["none"] | bad
+            v1, v2 = np.where(bad, 0.0, v1), np.where(bad, 0.0, v2)
+        guards["compensator_non_finite"] = bad
+        return v1, v2, guards
+
+    def _batch_r(self, zd: tuple[np.ndarray, ...], z: tuple[np.ndarray, ...]) -> np.ndarray:
+        """(43) elementwise, as :meth:`_r`."""
+        g = self.gains
+        return zd[3] + g.k_a * (zd[2] - z[2]) + g.k_v * (zd[1] - z[1]) + g.k_p * (zd[0] - z[0])
+
+    def _batch_compensator(self, t: float, n: int, speed: np.ndarray, accel: np.ndarray, direction: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_advance` then :meth:`_threshold` per run: (xi1, xi2, rows whose xi1 was reset)."""
+        g = self.gains
+        st = getattr(self, "_batch", None)
+        if st is None or len(st["none"]) != n:
+            st = self._batch = {"xi1": np.zeros(n), "xi2": np.zeros(n), "rate": np.zeros(n),
+                                "t_prev": np.zeros(n), "none": np.ones(n, dtype=bool)}
+        init = st["none"] | (t < st["t_prev"])
+        move = ~init & (t > st["t_prev"])
+        dt = t - st["t_prev"]
+        xi1, xi2, rate = st["xi1"], st["xi2"], st["rate"]
+        # advance_integrator_chain for two states, same operation order
+        xi1 = np.where(move, ((0.0 + xi1 * 1.0) + xi2 * dt) + rate * (dt * (dt / 2)), xi1)
+        xi2 = np.where(move, (0.0 + xi2 * 1.0) + rate * dt, xi2)
+        if g.xi_init == "xi0":
+            xi1 = np.where(init, float(g.xi0[0]), xi1)
+            xi2 = np.where(init, float(g.xi0[1]), xi2)
+        else:
+            xi1, xi2 = np.where(init, speed, xi1), np.where(init, accel, xi2)
+        thr = g.xi1_threshold
+        small = np.abs(xi1) < thr
+        sign = np.where(xi1 != 0.0, np.where(xi1 > 0, 1.0, -1.0), np.where(direction >= 0, 1.0, -1.0))
+        reset_to = sign * thr
+        if g.xi1_reset == "reference":
+            reset_to = np.where(np.abs(speed) >= thr, speed, reset_to)
+        xi1 = np.where(small, reset_to, xi1)
+        st.update(xi1=xi1, xi2=xi2, t_prev=np.full(n, t), none=np.zeros(n, dtype=bool))
+        return xi1, xi2, small
+
+    def batch_reset(self, rows: np.ndarray) -> None:
+        """:meth:`reset` for the runs of boolean mask ``rows`` (their compensator starts afresh)."""
+        st = getattr(self, "_batch", None)
+        if st is not None:
+            st["none"] = st["none"] | rows
+            st["rate"] = np.where(rows, 0.0, st["rate"])
+            st["t_prev"] = np.where(rows, 0.0, st["t_prev"])
 
 
 STRATEGY = DynamicFeedbackLinearization

@@ -36,9 +36,12 @@ import math
 from dataclasses import dataclass
 from typing import Any, Sequence
 
+import numpy as np
+
 from car_common.frames import to_frame
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.types import Goal
+from car_control.strategies._batch_chained import distinct_references, libm_pow, per_run
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 from car_control.strategies.smooth_time_varying import chained_to_car, goal_chained_state
 
@@ -253,6 +256,77 @@ class NonsmoothTimeVarying(Strategy):
             "sample_time": self.sample_times[-1], "X2_norm": math.sqrt(x[1] ** 2 + x[2] ** 2 + x[3] ** 2),
         }
         return StrategyOutput(v1, v2, diagnostics, guard=guard)
+
+    def batch_command(self, t: float, states: np.ndarray, references: Sequence[Any]
+                      ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`command` for N runs at once: ``(v1[N], v2[N], guards)`` (numpy, same formulas and
+        operation order as (85)-(88) and (9); no diagnostics).
+
+        f and the g_ij (84) depend on t only: evaluated once per call by the scalar code. Each run
+        keeps its sampled gain k and the interval it was sampled in; :meth:`batch_reset` forgets them.
+        """
+        g = self.gains
+        ell = self.wheelbase
+        objects, index = distinct_references(self, references)
+        for reference in objects:
+            if not isinstance(reference, Goal):
+                raise TypeError(f"{self.name} needs a Goal reference, got {type(reference).__name__}")
+        goal = per_run([(r.x, r.y, r.theta, math.cos(r.theta), math.sin(r.theta)) for r in objects], index)
+        # goal_chained_state: to_frame, then (8) with the clamped cosine
+        dx, dy = states[:, 0] - goal[:, 0], states[:, 1] - goal[:, 1]
+        gc, gs = goal[:, 3], goal[:, 4]
+        xf, yf = gc * dx + gs * dy, -gs * dx + gc * dy
+        theta = np.mod((states[:, 2] - goal[:, 2]) + math.pi, 2.0 * math.pi) - math.pi
+        phi = states[:, 3]
+        m = g.cos_margin
+        c = np.cos(theta)
+        clamped = np.abs(c) < m
+        c = np.where(clamped, np.where(c != 0.0, np.copysign(m, c), m), c)
+        sth = np.sin(theta)
+        x1, x2, x3, x4 = xf, np.tan(phi) / (ell * c * c * c), sth / c, yf
+        k = self._batch_gain(t, len(states), x1, x2, x3, x4)
+        fv = self.law.f_derivatives(t)
+        f, fd = fv[0], fv[1]
+        lam2 = self.law.lam[2]
+        law = self.law
+        gam2 = -lam2 + f ** 3 * law.g_value(2, 3, fv)                                  # (86)
+        num = [f * (lam2 * f * law.g_value(2, j, fv) + 2.0 * fd * law.g_value(2, j, fv)
+                    + f * law.gdot_value(2, j, fv) + f * f * law.g_value(2, j + 1, fv)) for j in (3, 4)]
+        k_zero = np.abs(k) < 1e-12
+        u2 = ((0.0 + gam2 * x2) + num[0] / libm_pow(k, 1) * x3) + num[1] / libm_pow(k, 2) * x4
+        u1 = np.where(k_zero, 0.0, k * f)                                             # (85)
+        u2 = np.where(k_zero, -lam2 * x2, u2)
+        sp, cp = np.sin(phi), np.cos(phi)                                             # (9)
+        v1 = u1 / c
+        v2 = -3.0 * sth * sp * sp * u1 / (ell * c * c) + ell * c * c * c * cp * cp * u2
+        return v1, v2, {"chained_singularity": clamped, "k_zero": k_zero}
+
+    def _batch_gain(self, t: float, n: int, x1: np.ndarray, x2: np.ndarray, x3: np.ndarray, x4: np.ndarray
+                    ) -> np.ndarray:
+        """Per run, k of (88), re-sampled where the run has none or its interval is not the current one."""
+        g = self.gains
+        st = getattr(self, "_batch", None)
+        if st is None or len(st["none"]) != n:
+            st = self._batch = {"k": np.zeros(n), "interval": np.zeros(n), "none": np.ones(n, dtype=bool)}
+        interval = math.floor(t / self.period + self.SAMPLE_TOLERANCE)
+        resample = st["none"] | (st["interval"] != interval)
+        if resample.any():   # sampled_gain, elementwise
+            norm = np.sqrt(((0.0 + x2 * x2) + x3 * x3) + x4 * x4)
+            big_g = g.kappa * libm_pow(norm, 1.0 / (2.0 * (4 - 2)))
+            sgn = np.where(x1 >= 0.0, 1.0, -1.0)
+            z = -self.beta * (x1 + sgn * big_g)
+            z = np.where(z < g.K, z, g.K)           # min(K, z), max(-K, .) as the builtins order them
+            z = np.where(z > -g.K, z, -g.K)
+            st["k"] = np.where(resample, z, st["k"])
+            st["interval"] = np.where(resample, float(interval), st["interval"])
+            st["none"] = np.zeros(n, dtype=bool)
+        return st["k"]
+
+    def batch_reset(self, rows: np.ndarray) -> None:
+        """:meth:`reset` for the runs of boolean mask ``rows`` (their gain is sampled afresh)."""
+        st = getattr(self, "_batch", None)
+        if st is not None:
+            st["none"] = st["none"] | rows
 
 
 STRATEGY = NonsmoothTimeVarying

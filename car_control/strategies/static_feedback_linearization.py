@@ -25,11 +25,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
+
+import numpy as np
 
 from car_control.chained import STEERING_MARGIN, clamp_steering
 from car_control.reference.flat_output import car_reference, tracking_errors
 from car_control.reference.kinds import ReferenceKind
+from car_control.strategies._batch_chained import clamp_steerings, distinct_references, per_run
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
 
@@ -89,6 +92,44 @@ class StaticFeedbackLinearization(Strategy):
         diagnostics.update({"ez1": zd1 - z1, "ez2": zd2 - z2, "r1": r1, "r2": r2, "det_a": det,
                             "v_d1": ref.v1, "v_d2": ref.v2})
         return StrategyOutput(v1, v2, diagnostics, guard=" ".join(guards))
+
+    def batch_command(self, t: float, states: np.ndarray, references: Sequence[Any]
+                      ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`command` for N runs at once: ``(v1[N], v2[N], guards)`` (numpy, same formulas and
+        operation order as (35)-(37); no diagnostics). The law keeps no state between calls.
+
+        The reference terms (z_d, z_d' by (21)-(24), (35)) are computed once per distinct reference
+        by the scalar functions; the state terms elementwise.
+        """
+        g = self.gains
+        ell, d = self.wheelbase, g.delta
+        objects, index = distinct_references(self, references)
+        rows, tokens = [], []
+        for reference in objects:   # one sample per distinct reference
+            ref = car_reference(reference.sample(t), ell)
+            zd1, zd2 = output_point(ref.x, ref.y, ref.theta, ref.phi, ell, d)
+            b11, b12, b21, b22 = decoupling_matrix(ref.theta, ref.phi, ell, d)
+            rows.append((zd1, zd2, b11 * ref.v1 + b12 * ref.v2, b21 * ref.v1 + b22 * ref.v2))
+            tokens.append("reference_" + ref.guard if ref.guard else "")
+        zd = per_run(rows, index)
+        x, y, theta = states[:, 0], states[:, 1], states[:, 2]
+        phi_c, limited = clamp_steerings(states[:, 3])
+        s, c = np.sin(theta), np.cos(theta)
+        sp, cp = np.sin(theta + phi_c), np.cos(theta + phi_c)
+        z1 = x + ell * c + d * cp                                                   # (35)
+        z2 = y + ell * s + d * sp
+        r1 = zd[:, 2] + g.k_p1 * (zd[:, 0] - z1)                                     # (37)
+        r2 = zd[:, 3] + g.k_p2 * (zd[:, 1] - z2)
+        tp = np.tan(phi_c)
+        a11, a12 = c - tp * (s + d * sp / ell), -d * sp
+        a21, a22 = s + tp * (c + d * cp / ell), d * cp
+        det = d / np.cos(phi_c)
+        v1 = (a22 * r1 - a12 * r2) / det
+        v2 = (-a21 * r1 + a11 * r2) / det
+        guards = {"steering_singularity": limited}
+        for token in set(tokens) - {""}:
+            guards[token] = np.isin(index, [j for j, tok in enumerate(tokens) if tok == token])
+        return v1, v2, guards
 
 
 STRATEGY = StaticFeedbackLinearization
