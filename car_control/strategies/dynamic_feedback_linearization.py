@@ -268,24 +268,29 @@ class DynamicFeedbackLinearization(Strategy):
                                 "t_prev": np.zeros(n), "none": np.ones(n, dtype=bool)}
         init = st["none"] | (t < st["t_prev"])
         move = ~init & (t > st["t_prev"])
-        dt = t - st["t_prev"]
         xi1, xi2, rate = st["xi1"], st["xi2"], st["rate"]
-        # advance_integrator_chain for two states, same operation order
-        xi1 = np.where(move, ((0.0 + xi1 * 1.0) + xi2 * dt) + rate * (dt * (dt / 2)), xi1)
-        xi2 = np.where(move, (0.0 + xi2 * 1.0) + rate * dt, xi2)
-        if g.xi_init == "xi0":
-            xi1 = np.where(init, float(g.xi0[0]), xi1)
-            xi2 = np.where(init, float(g.xi0[1]), xi2)
-        else:
-            xi1, xi2 = np.where(init, speed, xi1), np.where(init, accel, xi2)
+        if move.any():   # advance_integrator_chain for two states, same operation order
+            dt = t - st["t_prev"]
+            a1 = ((0.0 + xi1 * 1.0) + xi2 * dt) + rate * (dt * (dt / 2))
+            a2 = (0.0 + xi2 * 1.0) + rate * dt
+            xi1, xi2 = (a1, a2) if move.all() else (np.where(move, a1, xi1), np.where(move, a2, xi2))
+        if init.any():
+            if g.xi_init == "xi0":
+                xi1 = np.where(init, float(g.xi0[0]), xi1)
+                xi2 = np.where(init, float(g.xi0[1]), xi2)
+            else:
+                xi1, xi2 = np.where(init, speed, xi1), np.where(init, accel, xi2)
+            st["none"] = np.zeros(n, dtype=bool)
         thr = g.xi1_threshold
         small = np.abs(xi1) < thr
-        sign = np.where(xi1 != 0.0, np.where(xi1 > 0, 1.0, -1.0), np.where(direction >= 0, 1.0, -1.0))
-        reset_to = sign * thr
-        if g.xi1_reset == "reference":
-            reset_to = np.where(np.abs(speed) >= thr, speed, reset_to)
-        xi1 = np.where(small, reset_to, xi1)
-        st.update(xi1=xi1, xi2=xi2, t_prev=np.full(n, t), none=np.zeros(n, dtype=bool))
+        if small.any():
+            sign = np.where(xi1 != 0.0, np.where(xi1 > 0, 1.0, -1.0), np.where(direction >= 0, 1.0, -1.0))
+            reset_to = sign * thr
+            if g.xi1_reset == "reference":
+                reset_to = np.where(np.abs(speed) >= thr, speed, reset_to)
+            xi1 = np.where(small, reset_to, xi1)
+        st["t_prev"] = np.full(n, t)
+        st["xi1"], st["xi2"] = xi1, xi2
         return xi1, xi2, small
 
     def batch_reset(self, rows: np.ndarray) -> None:
