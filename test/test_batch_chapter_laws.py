@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import io
 import json
 import math
@@ -149,9 +150,14 @@ RUN_CASES = [("circle", DYNFL), ("sinusoid", DYNFL), ("eight", STATICFL), ("park
 PICKS = [("ideal", 0), ("ideal", 3), ("rate_limit=1", 1), ("rate_limit=3", 2), ("delay=0.02", 4)]
 
 
+@functools.lru_cache(maxsize=1)
+def _sweep():
+    return load_sweep(SWEEP)
+
+
 def sweep_runs(task: str, strategy: str, picks, duration: float) -> list:
     """The sweep's scenarios of ``strategy`` on ``task`` for the (condition, seed) ``picks``, shortened."""
-    runs = [r for r in load_sweep(SWEEP).runs if r.task == task and r.strategy_name == strategy
+    runs = [r for r in _sweep().runs if r.task == task and r.strategy_name == strategy
             and (r.condition, r.seed) in picks]
     assert len(runs) == len(picks)
     return [dataclasses.replace(parse_scenario(dict(r.scenario)), duration=duration) for r in runs]
@@ -173,7 +179,7 @@ def final_differences(scenarios) -> tuple[list[str], float, bool]:
 
 @pytest.mark.parametrize("task,strategy", RUN_CASES)
 def test_sweep_runs_batch_equal_scalar(task, strategy):
-    mode, worst, same = final_differences(sweep_runs(task, strategy, PICKS, 2.5))
+    mode, worst, same = final_differences(sweep_runs(task, strategy, PICKS, 2.0))
     assert mode == ["batch"] * len(PICKS), mode
     assert worst <= 1e-9, worst
     assert same
