@@ -29,7 +29,8 @@ from car_tools.scenario import load_scenario
 
 #: The batch-capable laws and the scenario each is timed on.
 SCENARIOS = {"approximate_linearization": "fig05_approxlin_sinusoid",
-             "rear_wheel_feedback": "path_circle_rear_wheel_feedback"}
+             "rear_wheel_feedback": "path_circle_rear_wheel_feedback",
+             "dynamic_feedback_linearization": "fig12_dynfl_circle"}
 
 
 def scenarios(n: int, duration: float, seed: int = 12, name: str = "fig05_approxlin_sinusoid") -> list:
