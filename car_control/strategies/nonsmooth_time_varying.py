@@ -267,11 +267,7 @@ class NonsmoothTimeVarying(Strategy):
         """
         g = self.gains
         ell = self.wheelbase
-        objects, index = distinct_references(self, references)
-        for reference in objects:
-            if not isinstance(reference, Goal):
-                raise TypeError(f"{self.name} needs a Goal reference, got {type(reference).__name__}")
-        goal = per_run([(r.x, r.y, r.theta, math.cos(r.theta), math.sin(r.theta)) for r in objects], index)
+        goal = self._batch_goals(references)
         # goal_chained_state: to_frame, then (8) with the clamped cosine
         dx, dy = states[:, 0] - goal[:, 0], states[:, 1] - goal[:, 1]
         gc, gs = goal[:, 3], goal[:, 4]
@@ -293,7 +289,8 @@ class NonsmoothTimeVarying(Strategy):
         num = [f * (lam2 * f * law.g_value(2, j, fv) + 2.0 * fd * law.g_value(2, j, fv)
                     + f * law.gdot_value(2, j, fv) + f * f * law.g_value(2, j + 1, fv)) for j in (3, 4)]
         k_zero = np.abs(k) < 1e-12
-        u2 = ((0.0 + gam2 * x2) + num[0] / libm_pow(k, 1) * x3) + num[1] / libm_pow(k, 2) * x4
+        k1, k2 = self._batch["k_powers"]   # k ** 1, k ** 2 (as pow rounds them)
+        u2 = ((0.0 + gam2 * x2) + num[0] / k1 * x3) + num[1] / k2 * x4
         u1 = np.where(k_zero, 0.0, k * f)                                             # (85)
         u2 = np.where(k_zero, -lam2 * x2, u2)
         sp, cp = np.sin(phi), np.cos(phi)                                             # (9)
@@ -320,7 +317,21 @@ class NonsmoothTimeVarying(Strategy):
             st["k"] = np.where(resample, z, st["k"])
             st["interval"] = np.where(resample, float(interval), st["interval"])
             st["none"] = np.zeros(n, dtype=bool)
+            st["k_powers"] = (libm_pow(st["k"], 1), libm_pow(st["k"], 2))
         return st["k"]
+
+    def _batch_goals(self, references: Sequence[Any]) -> np.ndarray:
+        """Per run (goal x, y, theta, cos theta, sin theta), [N, 5]; built once per references sequence."""
+        cached = getattr(self, "_batch_goal_rows", None)
+        if cached is not None and cached[0] is references:
+            return cached[1]
+        objects, index = distinct_references(self, references)
+        for reference in objects:
+            if not isinstance(reference, Goal):
+                raise TypeError(f"{self.name} needs a Goal reference, got {type(reference).__name__}")
+        goal = per_run([(r.x, r.y, r.theta, math.cos(r.theta), math.sin(r.theta)) for r in objects], index)
+        self._batch_goal_rows = (references, goal)
+        return goal
 
     def batch_reset(self, rows: np.ndarray) -> None:
         """:meth:`reset` for the runs of boolean mask ``rows`` (their gain is sampled afresh)."""
