@@ -30,6 +30,10 @@ given threshold"), by ``xi1_reset``: ``threshold`` sets it to the threshold with
 reference's direction if xi1 = 0); ``reference`` sets it to the reference's u_d1 (or v_d1), unless
 that is itself below the threshold, when the threshold rule applies. Guard ``xi1_reset``. The
 chained forms also guard theta near +-pi/2 (``chained_singularity``), all forms phi near pi/2.
+
+Batch path (:meth:`DynamicFeedbackLinearization.batch_command`, for :mod:`car_tools.batch_run`):
+the ``car`` and ``chained`` forms for N runs at once, each run with its own compensator;
+``general`` raises NotImplementedError (its runs go to the scalar runner).
 """
 from __future__ import annotations
 

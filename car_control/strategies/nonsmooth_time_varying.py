@@ -29,6 +29,9 @@ after) a multiple of T, where f is 0 (or O(dt^2)). The car inputs come from (9) 
 Guards: k = 0 happens only at X(t_h) = 0; then u1 = 0 and u2 = -lambda2 x2 (guard ``k_zero``).
 |theta| near pi/2 in the goal frame: cosine clamped (guard ``chained_singularity``), as in
 :mod:`car_control.strategies.smooth_time_varying`.
+
+Batch path: :meth:`NonsmoothTimeVarying.batch_command` for N runs at once (each run with its own
+sampled k and interval; for :mod:`car_tools.batch_run`).
 """
 from __future__ import annotations
 

@@ -20,6 +20,8 @@ Forward motion only: with Delta > 0 the internal dynamics (36) are stable along 
 Delta tried (+-0.5, -0.12..-0.3 with l = 0.1: the steering angle winds up), like a pushed trailer. Guards: phi near
 +-pi/2 (tan(phi) and 1/det A) is limited to pi/2 - 1e-6 (``steering_singularity``); a reference at
 rest without a path parameterisation is reported (``reference_zero_velocity``).
+Batch path: :meth:`StaticFeedbackLinearization.batch_command` (N runs at once, for
+:mod:`car_tools.batch_run`).
 """
 from __future__ import annotations
 
