@@ -40,14 +40,31 @@ def per_run(rows: list[tuple[float, ...]], index: np.ndarray) -> np.ndarray:
     return np.array(rows, dtype=float)[index]
 
 
-def libm_pow(base: np.ndarray, exponent: float) -> np.ndarray:
-    """``base ** exponent`` elementwise as Python's float ``**`` (libm ``pow``) rounds it.
+def _power_matches_libm(samples: int = 2048) -> bool:
+    """Whether numpy's general ``power`` loop equals libm's ``pow`` on a fixed probe (it does under
+    :data:`car_tools.batch_run.EXACT_NUMPY_ENV`; numpy's AVX-512 ``power`` differs in the last bit for
+    a few percent of arguments)."""
+    x = np.cos(np.random.default_rng(0).uniform(-4.0, 4.0, samples))
+    return np.array_equal(np.power(x, np.full(x.shape, 2.0)), np.array([v ** 2.0 for v in x]))
 
-    ``np.power`` with a scalar 2 squares (``x * x``), which differs from ``pow(x, 2)`` in the last
-    bit for some x; an exponent array takes numpy's general loop (libm ``pow`` under
-    :data:`car_tools.batch_run.EXACT_NUMPY_ENV`).
+
+_POWER_EXACT = _power_matches_libm()
+
+
+def libm_pow(base: np.ndarray, exponent: float) -> np.ndarray:
+    """``base ** exponent`` elementwise as Python's float ``**`` (libm ``pow``) rounds it, or as near as
+    this numpy can.
+
+    ``pow(x, 1) = x`` exactly. For other exponents numpy's general loop (an exponent array; a
+    scalar 2 would square, ``x * x``, which differs from ``pow(x, 2)`` in the last bit for ~0.1% of
+    x) is libm's ``pow`` where numpy's power matches it (:data:`car_tools.batch_run.EXACT_NUMPY_ENV`);
+    where it does not (AVX-512), ``x * x`` is the closer for exponent 2 and is used.
     """
     base = np.asarray(base, dtype=float)
+    if exponent == 1:
+        return base.copy()
+    if exponent == 2 and not _POWER_EXACT:
+        return base * base
     return np.power(base, np.full(base.shape, float(exponent)))
 
 
