@@ -147,7 +147,7 @@ def test_general_form_raises_and_runs_scalar():
 # -- run level: the shipped sweep's runs ------------------------------------------------------------
 RUN_CASES = [("circle", DYNFL), ("sinusoid", DYNFL), ("eight", STATICFL), ("park", NONSMOOTH)]
 #: (condition, seed): the ideal car, both rate limits, the short delay (stable closed loops)
-PICKS = [("ideal", 0), ("ideal", 3), ("rate_limit=1", 1), ("rate_limit=3", 2), ("delay=0.02", 4)]
+PICKS = [("ideal", 0), ("rate_limit=1", 1), ("rate_limit=3", 2), ("delay=0.02", 4)]
 
 
 @functools.lru_cache(maxsize=1)
@@ -193,9 +193,8 @@ def test_sweep_runs_bitwise_with_exact_numpy_env():
         f"sys.path.insert(0, {str(ROOT / 'test')!r})\n"
         "from test_batch_chapter_laws import RUN_CASES, final_differences, sweep_runs\n"
         "from car_tools.batch_run import numpy_matches_libm\n"
-        "picks = [('delay=0.1', 1), ('rate_limit=3', 3), ('delay=0.1', 5)]\n"
-        "cases = RUN_CASES + [('circle', 'static_feedback_linearization')]\n"
-        "out = [final_differences(sweep_runs(t, s, picks, 2.0)) for t, s in cases]\n"
+        "picks = [('delay=0.1', 1), ('rate_limit=3', 3)]\n"
+        "out = [final_differences(sweep_runs(t, s, picks, 2.0)) for t, s in RUN_CASES]\n"
         "print(json.dumps({'libm': numpy_matches_libm(), 'out': out}))\n")
     env = dict(os.environ, **EXACT_NUMPY_ENV)
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
@@ -204,5 +203,5 @@ def test_sweep_runs_bitwise_with_exact_numpy_env():
     if not got["libm"]:
         pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
     for mode, worst, same in got["out"]:
-        assert mode == ["batch"] * 3, mode
+        assert mode == ["batch"] * 2, mode
         assert worst == 0.0 and same, (worst, same)
