@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -95,6 +96,8 @@ def test_short_paper_run(tmp_path, capsys):
             assert len(re.findall(r"(?<!\\)\|", line)) == 5, line
     first = next(s for s in report["statements"] if s["figure"] == "Figs. 5-7")
     assert first["result"] == "PASS"  # converges in ~2.15 s
+    link = re.search(r"\[the README's table\]\(([^)#]+)#which-law-for-which-task\)", md)
+    assert link and (out / link.group(1)).resolve() == (Path(__file__).resolve().parents[1] / "README.md")
 
 
 def test_a_failing_run_gives_a_nonzero_exit_code(tmp_path, capsys):

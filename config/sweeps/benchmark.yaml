@@ -6,14 +6,16 @@ description: >-
   feedback), each non-ideality at two levels, one at a time, 6 seeds (start offsets up to 0.1 m /
   0.1 rad and the noise seed). The controller runs at 100 Hz (control_period 0.01 s, as on a real
   car; the chapter's figures use 1 ms), the car is integrated by RK4 in 4 substeps of 2.5 ms; LQR is
-  designed at that period. Runs are shorter than the shipped scenarios: tracking 15 s (sinusoid 10
-  s), path following 20 s, parking 30 s (the park_* scenarios run 60 s), so a success here is
-  "converged within that time". 19 task x strategy pairs x 9 conditions x 6 seeds = 1026 runs.
+  designed at that period. Durations: circle and eight 20 s, sinusoid 10 s (success: RMS error of the
+  steered point over the last 5 s below 2 cm), path circle 30 s (RMS over the last 10 s below 2 cm,
+  as the README's baseline table), parking 60 s (final distance to the goal below 5 cm); errors of
+  the TRUE car, so sensing noise only counts through what the controller does with it. 19 task x
+  strategy pairs x 9 conditions x 6 seeds = 1026 runs.
 set: {control_period: 0.01}
 tasks:
   - name: circle
     scenario: fig12_dynfl_circle
-    set: {duration: 15.0}
+    set: {duration: 20.0}
     success: {metric: rms_after, threshold: 0.02, after: 5.0}
     strategies:
       - {name: dynfl, strategy: dynamic_feedback_linearization}
@@ -28,14 +30,14 @@ tasks:
       - {name: staticfl, strategy: static_feedback_linearization}
   - name: eight
     scenario: fig16_dynfl_eight
-    set: {duration: 15.0}
+    set: {duration: 20.0}
     success: {metric: rms_after, threshold: 0.02, after: 5.0}
     strategies:
       - {name: dynfl, strategy: dynamic_feedback_linearization}
       - {name: staticfl, strategy: static_feedback_linearization}
       - {name: approxlin, strategy: approximate_linearization}
   - name: path_circle
-    set: {duration: 20.0}
+    set: {duration: 30.0}
     success: {metric: rms_after, threshold: 0.02, after: 10.0}
     strategies:
       - {name: input_scaling, scenario: path_circle_input_scaling_path_following}
@@ -46,7 +48,7 @@ tasks:
       - {name: lqr, scenario: path_circle_lqr, gains: {period: 0.01}}
       - {name: mpc, scenario: path_circle_mpc}
   - name: park
-    set: {duration: 30.0}
+    set: {duration: 60.0}
     success: {metric: final_error, threshold: 0.05}
     strategies:
       - {name: reeds_shepp, scenario: park_reeds_shepp}
