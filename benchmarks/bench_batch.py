@@ -10,6 +10,11 @@ control period of one run. The largest difference of the final states (batch vs 
 runs both did) is printed too.
 
     python benchmarks/bench_batch.py [--sizes 1 10 100 1000] [--duration 1.0] [--scalar-runs 10] [--exact]
+
+``--sweep SPEC`` times the sweep's own runs instead (e.g. ``config/sweeps/benchmark.yaml``): its runs
+grouped as ``car sweep`` batches them (:func:`car_tools.batch_run.group_key`), each group by the
+batch runner and ``--scalar-runs`` of its runs by the scalar loop, then the whole sweep: batch
+steps/s against the scalar loop's (its rate per group, weighted by the group's steps).
 """
 from __future__ import annotations
 
@@ -53,10 +58,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strategies", nargs="+", default=list(SCENARIOS), choices=list(SCENARIOS))
     ap.add_argument("--exact", action="store_true",
                     help="re-run under EXACT_NUMPY_ENV (numpy's libm-exact trigonometry: batch == scalar bitwise)")
+    ap.add_argument("--sweep", default=None, metavar="SPEC",
+                    help="time the runs of this sweep file, grouped as car sweep batches them")
+    ap.add_argument("--limit", type=int, default=None, help="with --sweep: its first N runs")
     args = ap.parse_args(argv)
     if args.exact and any(os.environ.get(k) != v for k, v in EXACT_NUMPY_ENV.items()):
         os.execve(sys.executable, [sys.executable, *sys.argv], dict(os.environ, **EXACT_NUMPY_ENV))
     print(f"numpy trigonometry equals libm (bitwise batch): {numpy_matches_libm()}")
+    if args.sweep:
+        return bench_sweep(args)
     for strategy in args.strategies:
         print(f"\n{strategy} ({SCENARIOS[strategy]}, {args.duration:g} s per run, 1 ms period)")
         bench(args, SCENARIOS[strategy])
@@ -87,6 +97,45 @@ def bench(args: argparse.Namespace, name: str) -> None:
     if worst_all > 1e-9:
         print("(max |diff| > 1e-9: runs started near the chained singularity theta = pi/2 amplify the last-bit\n"
               " differences of numpy's AVX-512 tan/arctan from libm; --exact removes them, see EXACT_NUMPY_ENV)")
+
+
+def bench_sweep(args: argparse.Namespace) -> int:
+    """Per batch group of the sweep: runs, steps, batch and scalar steps/s; then the whole sweep."""
+    from car_tools.batch_run import group_key
+    from car_tools.scenario import parse_scenario
+    from car_tools.sweep_spec import load_sweep
+
+    sweep = load_sweep(args.sweep)
+    runs = sweep.runs if args.limit is None else sweep.runs[:args.limit]
+    groups: dict[tuple, list] = {}
+    names: dict[tuple, str] = {}
+    for run in runs:
+        sc = parse_scenario(dict(run.scenario))
+        key = group_key(sc)
+        groups.setdefault(key, []).append(sc)
+        names.setdefault(key, f"{run.task}/{run.strategy}")
+    print(f"{args.sweep}: {len(runs)} runs in {len(groups)} batch groups")
+    print(f"{'group':<28} {'runs':>5} {'steps':>10} {'batch steps/s':>14} {'scalar steps/s':>15} {'speed-up':>9} mode")
+    batch_s = scalar_s = 0.0
+    for key, scs in groups.items():
+        with contextlib.redirect_stderr(io.StringIO()):
+            result = run_batch(scs)
+            t0 = time.perf_counter()
+            m = min(len(scs), args.scalar_runs)
+            for sc in scs[:m]:
+                simulate(sc)
+            scalar_rate = sum(sc.steps for sc in scs[:m]) / (time.perf_counter() - t0)
+        rate = result.steps / result.loop_seconds
+        batch_s += result.loop_seconds
+        scalar_s += result.steps / scalar_rate
+        modes = sorted(set(result.mode))
+        print(f"{names[key]:<28} {len(scs):>5} {result.steps:>10,} {rate:>14,.0f} {scalar_rate:>15,.0f} "
+              f"{rate / scalar_rate:>8.1f}x {', '.join(modes)}")
+        sys.stdout.flush()
+    total = sum(sc.steps for scs in groups.values() for sc in scs)
+    print(f"{'whole sweep':<28} {len(runs):>5} {total:>10,} {total / batch_s:>14,.0f} {total / scalar_s:>15,.0f} "
+          f"{scalar_s / batch_s:>8.1f}x  (closed loops only: batch {batch_s:.1f} s, scalar {scalar_s:.1f} s)")
+    return 0
 
 
 if __name__ == "__main__":
