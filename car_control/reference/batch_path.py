@@ -148,7 +148,6 @@ class BatchPath:
         return self.normalise(s), d, th, c, dc, ddc
 
 
-
 class BatchPathTracker:
     """:class:`car_control.reference.path_coordinates.PathTracker` for N runs on one SampledPath each
     (the projection hint per run; :meth:`reset` rows start with a whole-path search)."""
@@ -164,6 +163,16 @@ class BatchPathTracker:
             self.hint_s = None
         else:
             self.hint_s = np.where(rows, np.nan, self.hint_s)
+
+    def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:meth:`SampledPath.evaluate` of each run's path at its arc length ``s`` [N] (m): (x, y,
+        theta_t, c, c', c''), e.g. a pure-pursuit carrot ahead of the projection. Uses the paths of
+        the last :meth:`coordinates` call."""
+        out = [np.empty(len(s)) for _ in range(6)]
+        for path, rows in self._groups:
+            for o, g in zip(out, path.evaluate(s[rows])):
+                o[rows] = g
+        return tuple(out)
 
     def coordinates(self, states: np.ndarray, paths) -> tuple[np.ndarray, ...]:
         """(s, d, theta_p, phi, c, dc, ddc) per run, as :func:`to_path_coordinates` with the hint."""

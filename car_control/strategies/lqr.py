@@ -40,8 +40,10 @@ from typing import Any
 
 import numpy as np
 
+from car_control.reference.batch_path import BatchPathTracker
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path_coordinates import PathTracker
+from car_control.strategies import _batch_steering
 from car_control.strategies._steering import SERVO_GAIN, SERVO_GAIN_DOC, clip, steering_rate_to
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
@@ -171,6 +173,50 @@ class Lqr(Strategy):
             "error_norm": math.hypot(e, theta_e),
         }
         return StrategyOutput(v, v2, diagnostics, guard=" ".join(guards))
+
+    def batch_command(self, t: float, states: np.ndarray, references: Any) -> tuple[np.ndarray, ...]:
+        """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics).
+
+        ``states`` is ``[N, 4]``, ``references`` one :class:`SampledPath` per run (a PathSequence:
+        TypeError, the runner then uses :meth:`command`); projection hint per run as the scalar
+        :class:`PathTracker`. The gain K depends only on the model speed (a gain, the same for every
+        run and step: the DARE is solved once, :meth:`gain_at`), so the feedback is one dot product
+        per run, ``delta = atan(l kappa) - K (e, e', theta_e, theta_e')`` (module docstring).
+
+        Returns ``(v1, v2)``, or ``(v1, v2, guards)`` when a guard fired in some run this step, with
+        ``guards`` the token -> bool [N] of ``curvature_centre`` and ``low_speed``.
+        """
+        g = self.gains
+        v = g.speed
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is None:
+            tracker = self._batch_tracker = BatchPathTracker()
+        _s, e, theta_e, phi, kappa, _dc, _ddc = tracker.coordinates(states, references)
+        n = len(states)
+        margin, centre = _batch_steering.guarded_margin(1.0 - kappa * e, g.min_margin)
+        v_model = v
+        low = abs(v) < g.min_speed
+        if low:
+            v_model = math.copysign(g.min_speed, v) if v != 0 else g.min_speed
+        k = self.gain_at(v_model)
+        k_e, k_e_rate, k_theta, k_theta_rate = (float(ki) for ki in k[0])
+        e_rate = v * np.sin(theta_e)
+        phi_model = _batch_steering.clip(phi, g.max_steering_angle)
+        theta_e_rate = (v * np.tan(phi_model) / self.wheelbase
+                        - v * kappa * np.cos(theta_e) / margin)
+        feedback = -(k_e * e + k_e_rate * e_rate + k_theta * theta_e + k_theta_rate * theta_e_rate)
+        delta = np.arctan(self.wheelbase * kappa) + feedback
+        v2 = _batch_steering.steering_rate_to(delta, phi, g.servo_gain, g.max_steering_angle)
+        v1 = np.full(n, float(v))
+        if low or centre.any():
+            return v1, v2, {"curvature_centre": centre, "low_speed": np.full(n, low)}
+        return v1, v2
+
+    def batch_reset(self, rows: np.ndarray) -> None:
+        """:meth:`reset` for the runs of boolean mask ``rows`` (their next state is searched afresh)."""
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is not None:
+            tracker.reset(rows)
 
 
 STRATEGY = Lqr

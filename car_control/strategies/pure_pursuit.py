@@ -40,10 +40,14 @@ import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+import numpy as np
+
 from car_common.frames import wrap_angle
+from car_control.reference.batch_path import BatchPathTracker
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path import PathSequence
 from car_control.reference.path_coordinates import PathTracker
+from car_control.strategies import _batch_steering
 from car_control.strategies._steering import SERVO_GAIN, SERVO_GAIN_DOC, curvature_to_steering, steering_rate_to
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
@@ -75,6 +79,18 @@ def regulated_speed(speed: float, curvature: float, min_radius: float, min_speed
         return speed
     scaled = abs(speed) * radius / min_radius
     return math.copysign(min(abs(speed), max(scaled, min_speed)), speed)
+
+
+def batch_regulated_speed(speed: np.ndarray, curvature: np.ndarray, min_radius: float, min_speed: float
+                          ) -> np.ndarray:
+    """:func:`regulated_speed` elementwise (same operations): ``speed`` [N] (m/s) scaled down where
+    the turning radius 1/|curvature| (m) is below ``min_radius``."""
+    with np.errstate(divide="ignore"):
+        radius = np.where(curvature != 0.0, 1.0 / np.abs(curvature), math.inf)
+    size = np.abs(speed)
+    scaled = size * radius / min_radius
+    regulated = np.copysign(np.minimum(size, np.maximum(scaled, min_speed)), speed)
+    return np.where(radius >= min_radius, speed, regulated)
 
 
 def carrot_curvature(x_b: float, y_b: float) -> float:
@@ -123,6 +139,47 @@ class PurePursuit(Strategy):
             "segment": float(self._tracker.segment), "error_norm": abs(pc.d),
         }
         return StrategyOutput(v1, v2, diagnostics)
+
+    def batch_command(self, t: float, states: np.ndarray, references: Any) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics).
+
+        ``states`` is ``[N, 4]``, ``references`` one :class:`SampledPath` per run (a PathSequence:
+        TypeError, the runner then uses :meth:`command`). Each run keeps its projection hint as the
+        scalar :class:`PathTracker` does (:meth:`batch_reset` forgets it); the carrot is the run's
+        path evaluated ``L_f = k |v| + L_0`` ahead of the projection, the curvature
+        ``2 y_b / (x_b^2 + y_b^2)`` to it and ``delta = atan(l kappa)`` (eq. (4)).
+        """
+        g = self.gains
+        u = g.path_speed
+        along = 1.0 if u >= 0 else -1.0
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is None:
+            tracker = self._batch_tracker = BatchPathTracker()
+        s, _d, theta_p, phi, _c, _dc, _ddc = tracker.coordinates(states, references)
+        forward = np.where(np.cos(theta_p) >= 0, 1.0, -1.0)
+        lookahead = g.lookahead_gain * abs(u) + g.lookahead_min
+        cx, cy, *_ = tracker.evaluate(s + along * lookahead)
+        x, y, theta = states[:, 0], states[:, 1], states[:, 2]
+        ct, st = np.cos(theta), np.sin(theta)
+        dx, dy = cx - x, cy - y
+        x_b = dx * ct + dy * st
+        y_b = -dx * st + dy * ct
+        d2 = x_b * x_b + y_b * y_b
+        near = d2 < _MIN_CARROT_DISTANCE ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa = np.where(near, 0.0, 2.0 * y_b / d2)
+        delta = _batch_steering.curvature_to_steering(kappa, self.wheelbase)
+        v1 = along * forward * abs(u)
+        if g.regulate_speed:
+            v1 = batch_regulated_speed(v1, kappa, g.regulated_min_radius, g.regulated_min_speed)
+        v2 = _batch_steering.steering_rate_to(delta, phi, g.servo_gain, g.max_steering_angle)
+        return v1, v2
+
+    def batch_reset(self, rows: np.ndarray) -> None:
+        """:meth:`reset` for the runs of boolean mask ``rows`` (their next state is searched afresh)."""
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is not None:
+            tracker.reset(rows)
 
 
 STRATEGY = PurePursuit

@@ -30,9 +30,13 @@ import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+import numpy as np
+
 from car_common.frames import wrap_angle
+from car_control.reference.batch_path import BatchPathTracker
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path_coordinates import PathTracker
+from car_control.strategies import _batch_steering
 from car_control.strategies._steering import SERVO_GAIN, SERVO_GAIN_DOC, steering_rate_to
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
 
@@ -82,6 +86,36 @@ class Stanley(Strategy):
             "delta": delta, "segment": float(self._tracker.segment), "error_norm": abs(pc.d),
         }
         return StrategyOutput(v1, v2, diagnostics)
+
+    def batch_command(self, t: float, states: np.ndarray, references: Any) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics).
+
+        The front-axle midpoints ``(x + l cos theta, y + l sin theta)`` of the ``[N, 4]`` states are
+        projected on each run's :class:`SampledPath` (projection hint per run, as the scalar
+        :class:`PathTracker`; a PathSequence: TypeError, the runner then uses :meth:`command`), then
+        ``delta = theta_e + atan(k e / (k_soft + v))`` (Hoffmann et al. 2007, eq. (1)).
+        """
+        g = self.gains
+        wb = self.wheelbase
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is None:
+            tracker = self._batch_tracker = BatchPathTracker()
+        theta = states[:, 2]
+        front = np.empty_like(states)
+        front[:, 0] = states[:, 0] + wb * np.cos(theta)
+        front[:, 1] = states[:, 1] + wb * np.sin(theta)
+        front[:, 2:] = states[:, 2:]
+        _s, d, theta_p, phi, _c, _dc, _ddc = tracker.coordinates(front, references)
+        theta_e = -(np.mod(theta_p + math.pi, 2.0 * math.pi) - math.pi)    # -wrap_angle(theta_p)
+        delta = theta_e + np.arctan(g.k * -d / (g.k_soft + abs(g.path_speed)))
+        v2 = _batch_steering.steering_rate_to(delta, phi, g.servo_gain, g.max_steering_angle)
+        return np.full(len(states), float(g.path_speed)), v2
+
+    def batch_reset(self, rows: np.ndarray) -> None:
+        """:meth:`reset` for the runs of boolean mask ``rows`` (their next state is searched afresh)."""
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is not None:
+            tracker.reset(rows)
 
 
 STRATEGY = Stanley
