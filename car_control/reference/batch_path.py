@@ -34,6 +34,14 @@ class BatchPath:
         self.closed = path.closed
         self.length = path.length
         self.n = len(self.s)
+        a, b = slice(0, -1), slice(1, None)   # the nodes i and i + 1 of each segment
+        cos, sin = np.cos(self.theta), np.sin(self.theta)
+        # Per segment: values (x, y, theta, c, c') and tangents (cos, sin, c, c', c'') of node i, then of
+        # node i + 1, then s_i and h = s_{i+1} - s_i: the rows BatchPath.evaluate gathers.
+        nodes = [self.x, self.y, self.theta, self.c, self.dc]
+        slopes = [cos, sin, self.c, self.dc, self.ddc]
+        self._table = np.array([v[a] for v in nodes] + [v[a] for v in slopes] + [v[b] for v in nodes]
+                               + [v[b] for v in slopes] + [self.s[a], self.s[b] - self.s[a]])
 
     def normalise(self, s: np.ndarray) -> np.ndarray:
         """:meth:`SampledPath._normalise`."""
@@ -41,36 +49,38 @@ class BatchPath:
             return self.s[0] + np.mod(s - self.s[0], self.length)
         return s
 
-    def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
-        """:meth:`SampledPath.evaluate`: (x, y, theta_t, c, c', c'') at arc lengths ``s``."""
+    def evaluate(self, s: np.ndarray, parts: int = 6) -> tuple[np.ndarray, ...]:
+        """:meth:`SampledPath.evaluate`: (x, y, theta_t, c, c', c'') at arc lengths ``s``, or its first
+        ``parts`` entries (2: the point, 4: with theta_t and c; the others are then not computed)."""
         s = self.normalise(s)
         S = self.s
         i = np.minimum(np.maximum(np.searchsorted(S, s, side="right") - 1, 0), self.n - 2)
-        h = S[i + 1] - S[i]
-        t = (s - S[i]) / h
+        # One gather of the segment's node values; the Hermite sums of x, y, theta, c, c' as rows of one
+        # [k, N] expression (elementwise the scalar formulas, same order).
+        seg = self._table.take(i, axis=1)
+        s0, h = seg[20], seg[21]
+        t = (s - s0) / h
         t2, t3 = t * t, t * t * t
         h00, h10, h01, h11 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, -2 * t3 + 3 * t2, t3 - t2
-        th0, th1 = self.theta[i], self.theta[i + 1]
-        x = h00 * self.x[i] + h10 * h * np.cos(th0) + h01 * self.x[i + 1] + h11 * h * np.cos(th1)
-        y = h00 * self.y[i] + h10 * h * np.sin(th0) + h01 * self.y[i + 1] + h11 * h * np.sin(th1)
-        j = i + 1
-        c0, c1, dc0, dc1, ddc0, ddc1 = self.c[i], self.c[j], self.dc[i], self.dc[j], self.ddc[i], self.ddc[j]
-        theta = h00 * th0 + h10 * h * c0 + h01 * th1 + h11 * h * c1
-        c = h00 * c0 + h10 * h * dc0 + h01 * c1 + h11 * h * dc1
-        dc = h00 * dc0 + h10 * h * ddc0 + h01 * dc1 + h11 * h * ddc1
-        ddc = (1.0 - t) * ddc0 + t * ddc1
+        k = min(parts, 5)
+        rows = h00 * seg[0:k] + h10 * h * seg[5:5 + k] + h01 * seg[10:10 + k] + h11 * h * seg[15:15 + k]
+        got = list(rows)
+        if parts > 5:
+            got.append((1.0 - t) * seg[9] + t * seg[19])
         if not self.closed:
             out = (s < S[0]) | (s > S[-1])
             if out.any():
                 j = np.where(s < S[0], 0, self.n - 1)
                 th = self.theta[j]
                 ds = s - S[j]
-                x = np.where(out, self.x[j] + ds * np.cos(th), x)
-                y = np.where(out, self.y[j] + ds * np.sin(th), y)
-                theta = np.where(out, th, theta)
+                got[0] = np.where(out, self.x[j] + ds * np.cos(th), got[0])
+                got[1] = np.where(out, self.y[j] + ds * np.sin(th), got[1])
+                if parts > 2:
+                    got[2] = np.where(out, th, got[2])
                 zero = np.zeros_like(s)
-                c, dc, ddc = np.where(out, zero, c), np.where(out, zero, dc), np.where(out, zero, ddc)
-        return x, y, theta, c, dc, ddc
+                for k in range(3, parts):
+                    got[k] = np.where(out, zero, got[k])
+        return tuple(got)
 
     def _dist2(self, x: np.ndarray, y: np.ndarray, i: np.ndarray) -> np.ndarray:
         return (self.x[i] - x) ** 2 + (self.y[i] - y) ** 2
@@ -78,18 +88,18 @@ class BatchPath:
     def _nearest(self, x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Per run, the first node of least distance among nodes ``lo <= i < hi`` (lo < hi)."""
         width = int(np.max(hi - lo, initial=1))
-        idx = lo[:, None] + np.arange(width)[None, :]
-        invalid = idx >= hi[:, None]
-        np.minimum(idx, self.n - 1, out=idx)
+        last = hi - 1
+        # Positions past a run's window repeat its last node: argmin's first minimum is then still the
+        # first node of least distance in the window (same answer as masking them out).
+        idx = np.minimum(lo[:, None] + np.arange(width)[None, :], last[:, None])
         dx = self.x.take(idx)
         dx -= x[:, None]
-        dx **= 2
+        np.multiply(dx, dx, out=dx)
         dy = self.y.take(idx)
         dy -= y[:, None]
-        dy **= 2
+        np.multiply(dy, dy, out=dy)
         dx += dy
-        dx[invalid] = np.inf
-        return idx[np.arange(len(x)), np.argmin(dx, axis=1)]
+        return np.minimum(lo + np.argmin(dx, axis=1), last)
 
     def locate(self, x: np.ndarray, y: np.ndarray, hint_s: np.ndarray, search_radius: float = 1.0
                ) -> tuple[np.ndarray, ...]:
@@ -130,7 +140,7 @@ class BatchPath:
             hi_s = np.where(i < n - 1, S[np.minimum(i + 1, n - 1)], math.inf)
         active = np.ones(m, dtype=bool)
         for _ in range(8):
-            px, py, th, c, _dc, _ddc = self.evaluate(s)
+            px, py, th, c = self.evaluate(s, 4)
             ct, st = np.cos(th), np.sin(th)
             g = (x - px) * ct + (y - py) * st
             d = -(x - px) * st + (y - py) * ct
@@ -155,6 +165,7 @@ class BatchPathTracker:
     def __init__(self) -> None:
         self._paths: dict[int, BatchPath] = {}
         self._key: object | None = None
+        self._whole: BatchPath | None = None
         self.hint_s: np.ndarray | None = None
 
     def reset(self, rows: np.ndarray | None = None) -> None:
@@ -164,13 +175,15 @@ class BatchPathTracker:
         else:
             self.hint_s = np.where(rows, np.nan, self.hint_s)
 
-    def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
+    def evaluate(self, s: np.ndarray, parts: int = 6) -> tuple[np.ndarray, ...]:
         """:meth:`SampledPath.evaluate` of each run's path at its arc length ``s`` [N] (m): (x, y,
-        theta_t, c, c', c''), e.g. a pure-pursuit carrot ahead of the projection. Uses the paths of
-        the last :meth:`coordinates` call."""
-        out = [np.empty(len(s)) for _ in range(6)]
+        theta_t, c, c', c''), or its first ``parts`` (:meth:`BatchPath.evaluate`), e.g. a pure-pursuit
+        carrot ahead of the projection. Uses the paths of the last :meth:`coordinates` call."""
+        if self._whole is not None:
+            return self._whole.evaluate(s, parts)
+        out = [np.empty(len(s)) for _ in range(parts)]
         for path, rows in self._groups:
-            for o, g in zip(out, path.evaluate(s[rows])):
+            for o, g in zip(out, path.evaluate(s[rows], parts)):
                 o[rows] = g
         return tuple(out)
 
@@ -186,14 +199,19 @@ class BatchPathTracker:
                 groups.setdefault(id(p), []).append(i)
                 self._paths.setdefault(id(p), BatchPath(p))
             self._groups = [(self._paths[k], np.asarray(v)) for k, v in groups.items()]
+            # One path for every run (the usual sweep group): no gather / scatter of rows.
+            self._whole = self._groups[0][0] if len(self._groups) == 1 else None
         m = len(states)
         if self.hint_s is None:
             self.hint_s = np.full(m, np.nan)
-        out = [np.empty(m) for _ in range(6)]
-        for path, rows in self._groups:
-            got = path.locate(states[rows, 0], states[rows, 1], self.hint_s[rows])
-            for o, g in zip(out, got):
-                o[rows] = g
+        if self._whole is not None:
+            out = self._whole.locate(states[:, 0], states[:, 1], self.hint_s)
+        else:
+            out = [np.empty(m) for _ in range(6)]
+            for path, rows in self._groups:
+                got = path.locate(states[rows, 0], states[rows, 1], self.hint_s[rows])
+                for o, g in zip(out, got):
+                    o[rows] = g
         s, d, theta_t, c, dc, ddc = out
         theta = states[:, 2]
         theta_p = np.mod(theta - theta_t + math.pi, 2.0 * math.pi) - math.pi   # wrap_angle

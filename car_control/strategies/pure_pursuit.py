@@ -158,7 +158,7 @@ class PurePursuit(Strategy):
         s, _d, theta_p, phi, _c, _dc, _ddc = tracker.coordinates(states, references)
         forward = np.where(np.cos(theta_p) >= 0, 1.0, -1.0)
         lookahead = g.lookahead_gain * abs(u) + g.lookahead_min
-        cx, cy, *_ = tracker.evaluate(s + along * lookahead)
+        cx, cy = tracker.evaluate(s + along * lookahead, 2)
         x, y, theta = states[:, 0], states[:, 1], states[:, 2]
         ct, st = np.cos(theta), np.sin(theta)
         dx, dy = cx - x, cy - y
