@@ -40,6 +40,14 @@ class BatchPath:
         # node i + 1, then s_i and h = s_{i+1} - s_i: the rows BatchPath.evaluate gathers.
         nodes = [self.x, self.y, self.theta, self.c, self.dc]
         slopes = [cos, sin, self.c, self.dc, self.ddc]
+        # Newton's bracket around node i (SampledPath.locate): the gaps to its neighbours on a closed
+        # path (wrapping at the ends), the neighbours' arc lengths on an open one (unbounded at the ends).
+        S, n = self.s, self.n
+        i = np.arange(n)
+        self._h_prev = np.where(i > 0, S - S[np.maximum(i - 1, 0)], S[-1] - S[-2])
+        self._h_next = np.where(i < n - 1, S[np.minimum(i + 1, n - 1)] - S, S[1] - S[0])
+        self._lo_s = np.where(i > 0, S[np.maximum(i - 1, 0)], -math.inf)
+        self._hi_s = np.where(i < n - 1, S[np.minimum(i + 1, n - 1)], math.inf)
         self._table = np.array([v[a] for v in nodes] + [v[a] for v in slopes] + [v[b] for v in nodes]
                                + [v[b] for v in slopes] + [self.s[a], self.s[b] - self.s[a]])
 
@@ -132,12 +140,9 @@ class BatchPath:
                 i = np.where(free, self._nearest(x, y, zeros, full), i)
         s = S[i]
         if self.closed:
-            h_prev = np.where(i > 0, S[i] - S[np.maximum(i - 1, 0)], S[-1] - S[-2])
-            h_next = np.where(i < n - 1, S[np.minimum(i + 1, n - 1)] - S[i], S[1] - S[0])
-            lo_s, hi_s = s - h_prev, s + h_next
+            lo_s, hi_s = s - self._h_prev.take(i), s + self._h_next.take(i)
         else:
-            lo_s = np.where(i > 0, S[np.maximum(i - 1, 0)], -math.inf)
-            hi_s = np.where(i < n - 1, S[np.minimum(i + 1, n - 1)], math.inf)
+            lo_s, hi_s = self._lo_s.take(i), self._hi_s.take(i)
         active = np.ones(m, dtype=bool)
         for _ in range(8):
             px, py, th, c = self.evaluate(s, 4)
@@ -145,7 +150,9 @@ class BatchPath:
             g = (x - px) * ct + (y - py) * st
             d = -(x - px) * st + (y - py) * ct
             e = 1.0 - d * c
-            e = np.where(np.abs(e) > 0.1, e, np.where(e != 0, np.copysign(0.1, e), 0.1))
+            small = ~(np.abs(e) > 0.1)    # near the centre of curvature (or NaN): |e| pushed to 0.1
+            if small.any():
+                e = np.where(small, np.where(e != 0, np.copysign(0.1, e), 0.1), e)
             step = g / e
             s_new = np.minimum(np.maximum(s + step, lo_s), hi_s)
             converged = np.abs(s_new - s) < 1e-12
