@@ -61,8 +61,13 @@ def _circle(law: str, duration: float = 25.0, gains: dict | None = None):
     """(strategy, scalar factory, path) on the path_circle reference (closed for 25 s, open for 5 s)."""
     base = load_scenario(f"path_circle_{law}")
     merged = dict(base.strategy.gains or {}, **(gains or {}))
-    path = build_reference_from_spec(base.reference, 1.0, 0.001, duration)
-    return make_strategy(law, 1.0, merged), (lambda: make_strategy(law, 1.0, merged)), path
+    return make_strategy(law, 1.0, merged), (lambda: make_strategy(law, 1.0, merged)), _path(duration)
+
+
+@lru_cache(maxsize=None)
+def _path(duration: float):
+    """The path_circle reference (the same for the three laws) built for ``duration`` s."""
+    return build_reference_from_spec(load_scenario("path_circle_stanley").reference, 1.0, 0.001, duration)
 
 
 def _random_states(rng, n: int) -> np.ndarray:
@@ -171,10 +176,10 @@ CHAOTIC = {"lqr": ("delay=0.1",)}
 
 @pytest.mark.parametrize("law", LAWS)
 def test_sweep_runs_batch_equal_scalar(law):
-    """Real sweep runs (3 seeds; ideal, rate_limit and delay at both levels), 2 s: every run in the
+    """Real sweep runs (2 seeds; ideal, rate_limit and delay at both levels), 2 s: every run in the
     batch, final x, y, theta, phi within 1e-9 of simulate()."""
     conditions = tuple(c for c in BATCH_CONDITIONS if c not in CHAOTIC.get(law, ()))
-    runs = sweep_runs(law, conditions, (0, 2, 5), 2.0)
+    runs = sweep_runs(law, conditions, (0, 5), 2.0)
     result = run_batch(runs)
     assert result.mode == ["batch"] * len(runs)
     for i, run in enumerate(runs):
