@@ -68,8 +68,10 @@ class BatchPath:
         seg = self._table.take(i, axis=1)
         s0, h = seg[20], seg[21]
         t = (s - s0) / h
-        t2, t3 = t * t, t * t * t
-        h00, h10, h01, h11 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, -2 * t3 + 3 * t2, t3 - t2
+        t2 = t * t
+        t3 = t2 * t                          # t * t * t, the same rounding
+        three_t2 = 3 * t2
+        h00, h10, h01, h11 = 2 * t3 - three_t2 + 1, t3 - 2 * t2 + t, -2 * t3 + three_t2, t3 - t2
         k = min(parts, 5)
         rows = h00 * seg[0:k] + h10 * h * seg[5:5 + k] + h01 * seg[10:10 + k] + h11 * h * seg[15:15 + k]
         got = list(rows)
