@@ -177,13 +177,26 @@ def _check_within_bounds(initial: Sequence[float], chained: bool, reference: Ref
     if problem:
         source = "initial_chained gives a start outside the bounds: " if chained else ""
         raise ValueError(f"scenario: {source}{_one_line(problem)}")
-    try:
-        built = build_reference_from_spec(reference, wheelbase, clean["control_period"], clean["duration"])
-        problem = reference_points_problem(DEFAULT_BOUNDS, built)
-    except (ValueError, TypeError, ArithmeticError) as exc:
-        problem = _one_line(exc)
+    key = repr((reference, wheelbase, clean["control_period"], clean["duration"]))
+    problem = _REFERENCE_PROBLEMS.get(key)
+    if problem is None:
+        try:
+            built = build_reference_from_spec(reference, wheelbase, clean["control_period"], clean["duration"])
+            problem = reference_points_problem(DEFAULT_BOUNDS, built)
+        except (ValueError, TypeError, ArithmeticError) as exc:
+            problem = _one_line(exc)
+        if len(_REFERENCE_PROBLEMS) >= _REFERENCE_PROBLEMS_MAX:
+            _REFERENCE_PROBLEMS.clear()
+        _REFERENCE_PROBLEMS[key] = problem
     if problem:
         raise ValueError(f"scenario: reference: {problem}")
+
+
+#: The bounds check of each reference already built, by (spec, wheelbase, period, duration): ''
+#: or the refusal. Building a path (local fits at every node) is the costly part of checking a
+#: scenario, and a sweep checks the same reference for many runs. Bounded.
+_REFERENCE_PROBLEMS: dict[str, str] = {}
+_REFERENCE_PROBLEMS_MAX = 64
 
 
 def read_scenario_file(path: str | os.PathLike) -> Any:

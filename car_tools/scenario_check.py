@@ -157,7 +157,26 @@ def _check_reference(ref: dict[str, Any], given_ref: Mapping[str, Any]) -> None:
         raise ValueError(f"scenario: reference.params: {_one_line(exc)}") from None
 
 
+#: Strategy checks that passed, by (name, gains, wheelbase, reference kind): building a strategy
+#: (an LQR's Riccati solution, an MPC's QP) is the costly part of checking a scenario, and a sweep
+#: checks the same strategy for every one of its runs. Bounded; a check that fails is never kept.
+_STRATEGY_OK: dict[str, None] = {}
+_STRATEGY_OK_MAX = 256
+
+
 def _check_strategy(strat: dict[str, Any], reference_kind: ReferenceKind, wheelbase: float) -> None:
+    import json
+
+    key = json.dumps([strat["name"], strat["gains"], wheelbase, str(reference_kind)], sort_keys=True, default=repr)
+    if key in _STRATEGY_OK:
+        return
+    _check_strategy_once(strat, reference_kind, wheelbase)
+    if len(_STRATEGY_OK) >= _STRATEGY_OK_MAX:
+        _STRATEGY_OK.clear()
+    _STRATEGY_OK[key] = None
+
+
+def _check_strategy_once(strat: dict[str, Any], reference_kind: ReferenceKind, wheelbase: float) -> None:
     from car_control.strategies import make_strategy
     try:
         strategy = make_strategy(strat["name"], wheelbase, strat["gains"])

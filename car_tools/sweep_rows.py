@@ -147,31 +147,36 @@ SCALAR_CHUNK = 8
 
 
 def plan_chunks(items: Sequence[tuple[Run, str]], max_chunk: int = 64) -> list[list[tuple[Run, str]]]:
-    """Items grouped by :func:`car_tools.batch_run.group_key` (runs that can share a batch), split
-    into chunks of at most ``max_chunk`` runs (:data:`SCALAR_CHUNK` for a group whose strategy has
-    no batch law), the costliest (steps x runs) first so that workers finish together. A run whose
-    scenario does not parse gets a chunk of its own (its error row)."""
-    from car_control.strategies import strategy_class
-    from car_tools.batch_run import group_key
-    from car_tools.scenario import parse_scenario
+    """Items grouped by what decides a batch (strategy and gains, the controller's and the car's
+    wheelbase, period, duration, RK4 substeps: :func:`car_tools.batch_run.group_key`, read from the
+    runs' scenario mappings without parsing them again), split into chunks of at most ``max_chunk``
+    runs (:data:`SCALAR_CHUNK` for a strategy without a batch law), the costliest (control periods x
+    runs) first so that workers finish together. Grouping is only a plan: the batch runner groups a
+    chunk's runs again by their parsed scenarios."""
+    import json
 
-    groups: dict[Any, list[tuple[Run, str]]] = {}
-    cost: dict[Any, int] = {}
-    size_of: dict[Any, int] = {}
+    from car_control.strategies import strategy_class
+
+    groups: dict[str, list[tuple[Run, str]]] = {}
+    cost: dict[str, float] = {}
+    size_of: dict[str, int] = {}
     for item in items:
-        try:
-            scenario = parse_scenario(dict(item[0].scenario))
-        except Exception:  # noqa: BLE001 - evaluate_chunk writes its error row
-            key, steps = ("unparsed", item[0].run_id), 1
-            size_of[key] = 1
-        else:
-            key, steps = group_key(scenario), scenario.steps
-            if key not in size_of:
-                law = getattr(strategy_class(scenario.strategy.name), "batch_command", None)
-                size_of[key] = max_chunk if callable(law) else min(max_chunk, SCALAR_CHUNK)
+        sc = item[0].scenario
+        vehicle = sc.get("vehicle") or {}
+        key = json.dumps([sc.get("strategy"), vehicle.get("wheelbase"), vehicle.get("substeps"),
+                          sc.get("control_period"), sc.get("duration")], sort_keys=True, default=repr)
+        if key not in size_of:
+            try:
+                law = getattr(strategy_class(item[0].strategy_name), "batch_command", None)
+            except (ValueError, KeyError):
+                law = None
+            size_of[key] = max_chunk if callable(law) else min(max_chunk, SCALAR_CHUNK)
+            try:
+                cost[key] = float(sc.get("duration", 1.0)) / float(sc.get("control_period") or 0.001)
+            except (TypeError, ValueError):
+                cost[key] = 1.0
         groups.setdefault(key, []).append(item)
-        cost[key] = steps
-    chunks: list[tuple[int, list[tuple[Run, str]]]] = []
+    chunks: list[tuple[float, list[tuple[Run, str]]]] = []
     for key, members in groups.items():
         parts = max(1, math.ceil(len(members) / size_of[key]))
         size = math.ceil(len(members) / parts)
