@@ -24,6 +24,13 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
+from car_control.reference.batch_path_sequence import (
+    BatchPathSequenceTracker,
+    batch_path_chained,
+    batch_path_chained_inputs,
+)
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path_coordinates import PathTracker, path_chained, path_chained_inputs
 from car_control.strategies.base import State, Strategy, StrategyOutput, gain
@@ -72,6 +79,48 @@ class InputScalingPathFollowing(Strategy):
             "segment": float(self._tracker.segment), "error_norm": math.sqrt(chi2 * chi2 + chi3 * chi3 + chi4 * chi4),
         }
         return StrategyOutput(v1, v2, diagnostics, guard=guard)
+
+    # --------------------------------------------------------------- batch (numpy, N runs)
+    def batch_tracker(self) -> BatchPathSequenceTracker:
+        """The per-run path trackers of the batch law (created on first use)."""
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is None:
+            tracker = self._batch_tracker = BatchPathSequenceTracker()
+        return tracker
+
+    def batch_command(self, t: float, states: np.ndarray, references: Any
+                      ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics).
+
+        ``states`` is ``[N, 4]``, ``references`` one SampledPath or PathSequence per run; each run
+        keeps its projection hint and segment as the scalar :class:`PathTracker` does
+        (:meth:`batch_reset` forgets them). Returns ``(v1, v2, guards)`` before the input guard.
+        """
+        return self.batch_follow(states, references, self.gains.path_speed)
+
+    def batch_follow(self, states: np.ndarray, references: Any, u1: Any
+                     ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """(58)-(59) on (15) elementwise for the given u1 (a number or one per run, m/s)."""
+        g = self.gains
+        direction = np.where(np.asarray(u1) >= 0, 1.0, -1.0)
+        _s, d, theta_p, phi, c, dc, ddc = self.batch_tracker().coordinates(states, references, direction)
+        chi4, chi3, chi2, bad_e, bad_c = batch_path_chained(d, theta_p, phi, c, dc, self.wheelbase, g.min_margin)
+        au1 = np.abs(u1)
+        u2 = -g.k1 * au1 * chi2 - g.k2 * u1 * chi3 - g.k3 * au1 * chi4                       # (59)
+        v1, v2 = batch_path_chained_inputs(u1, u2, d, theta_p, phi, c, dc, ddc, self.wheelbase, g.min_margin)
+        cos_p = np.cos(theta_p)
+        reorient = np.abs(cos_p) < g.reorient_margin
+        if reorient.any():
+            v1 = np.where(reorient, u1 * np.copysign(1.0, cos_p), v1)
+            v2 = np.where(reorient, -g.steering_recovery_gain * phi, v2)
+        guards = {"curvature_centre": bad_e & ~reorient, "perpendicular": bad_c | reorient}
+        return v1, v2, {k: v for k, v in guards.items() if v.any()}
+
+    def batch_reset(self, rows: np.ndarray) -> None:
+        """:meth:`reset` for the runs of boolean mask ``rows`` (segment 0, next state searched afresh)."""
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is not None:
+            tracker.reset(rows)
 
 
 STRATEGY = InputScalingPathFollowing

@@ -24,6 +24,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from car_control.reference.path import PathSequence
 from car_control.strategies.base import State, StrategyOutput, gain
 from car_control.strategies.input_scaling_path_following import InputScalingGains, InputScalingPathFollowing
@@ -72,6 +74,29 @@ class InputScalingPathParking(InputScalingPathFollowing):
         finally:
             self.gains = base
         return out
+
+    # --------------------------------------------------------------- batch (numpy, N runs)
+    def batch_scheduled_speed(self, references: Any) -> np.ndarray:
+        """:meth:`scheduled_speed` per run, from each run's segment and last projection (m/s)."""
+        g = self.gains
+        tracker = self.batch_tracker()
+        tracker.bind(references)
+        start, end, index, count = tracker.bounds()
+        hint = tracker.hint_s
+        if g.path_speed >= 0:
+            remaining, last = end - hint, index == count - 1
+        else:
+            remaining, last = hint - start, index == 0
+        fraction = remaining / g.slow_distance
+        fraction = np.where(last, np.maximum(-1.0, np.minimum(1.0, fraction)),
+                            np.minimum(1.0, np.maximum(g.min_speed_fraction, fraction)))
+        return np.where(np.isnan(hint), g.path_speed, g.path_speed * fraction)
+
+    def batch_command(self, t: float, states: np.ndarray, references: Any
+                      ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`command` for N runs at once: u1 scheduled per run (:meth:`batch_scheduled_speed`),
+        then (58)-(59) on (15) segment by segment (:meth:`batch_follow`). Returns ``(v1, v2, guards)``."""
+        return self.batch_follow(states, references, self.batch_scheduled_speed(references))
 
 
 STRATEGY = InputScalingPathParking

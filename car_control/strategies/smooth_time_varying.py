@@ -35,7 +35,14 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from car_common.frames import to_frame
+from car_control.reference.batch_path_sequence import (
+    BatchPathSequenceTracker,
+    batch_path_chained,
+    batch_path_chained_inputs,
+)
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path_coordinates import PathTracker, path_chained, path_chained_inputs
 from car_control.reference.types import Goal
@@ -181,6 +188,102 @@ class SmoothTimeVarying(Strategy):
             "lyapunov": self.lyapunov(z2, z3, z4), "segment": float(self._tracker.segment),
         }
         return StrategyOutput(v1, v2, diagnostics, guard=guard)
+
+    # --------------------------------------------------------------- batch (numpy, N runs)
+    def batch_command(self, t: float, states: np.ndarray, references: Any
+                      ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`command` for N runs at once (numpy, same formulas and operation order; no diagnostics).
+
+        ``states`` is ``[N, 4]``, ``references`` one Goal (task point) or one path (task path) per
+        run. Task path keeps a projection hint and segment per run (:meth:`batch_reset`); task point
+        has no state. Returns ``(v1, v2, guards)`` before the input guard.
+        """
+        if self.gains.task == "path":
+            return self._batch_path(t, states, references)
+        return self._batch_point(t, states, references)
+
+    def batch_reset(self, rows: np.ndarray) -> None:
+        """:meth:`reset` for the runs of boolean mask ``rows``."""
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is not None:
+            tracker.reset(rows)
+
+    def _batch_steering_input(self, u1: Any, chi2: np.ndarray, chi3: np.ndarray, chi4: np.ndarray) -> np.ndarray:
+        """(73) elementwise (:meth:`steering_input`)."""
+        g = self.gains
+        au1 = np.abs(u1)
+        return -g.k1 * g.k_w2 * au1 * chi2 - (g.k1 + g.k2) * u1 * chi3 - g.k_w2 * au1 * chi4
+
+    def _batch_heat(self, t: float, z2: np.ndarray, z3: np.ndarray, z4: np.ndarray) -> np.ndarray:
+        """:meth:`heat` elementwise: eta1 (70), eta2 (71), eta3 (72) or eta4."""
+        g = self.gains
+        z = (z2, z3, z4)
+        if g.heat == "eta1":
+            return (z2 * z2 + z3 * z3 + z4 * z4) * math.sin(t)
+        if g.heat == "eta2":
+            total = np.zeros_like(z2)
+            for a, bt, zj in zip(g.a, g.beta, z):
+                total = total + a * math.sin(bt * t) * zj
+            return total
+        if g.heat == "eta3":
+            total = np.zeros_like(z2)
+            for a, b, bt, zj in zip(g.a, g.b, g.beta, z):
+                total = total + a * np.tanh(0.5 * b * zj) * math.sin(bt * t)
+            return total
+        return np.where(z2 * z2 + z3 * z3 + z4 * z4 >= g.epsilon, g.k_eta * math.sin(t), 0.0)
+
+    def _batch_goals(self, references: Any) -> tuple[np.ndarray, ...]:
+        """Per run: goal x, y, theta and cos, sin of its heading (math, once per distinct goal)."""
+        cached = getattr(self, "_batch_goal_cache", None)
+        if cached is None or cached[0] is not references:
+            rows: dict[int, tuple[float, ...]] = {}
+            table = []
+            for goal in references:
+                if not isinstance(goal, Goal):
+                    raise TypeError(f"{self.name} (task point) needs a Goal reference, got {type(goal).__name__}")
+                if id(goal) not in rows:
+                    rows[id(goal)] = (goal.x, goal.y, goal.theta, math.cos(goal.theta), math.sin(goal.theta))
+                table.append(rows[id(goal)])
+            cached = self._batch_goal_cache = (references, tuple(np.array(col) for col in zip(*table)))
+        return cached[1]
+
+    def _batch_point(self, t: float, states: np.ndarray, references: Any
+                     ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        g = self.gains
+        wheelbase = self.wheelbase
+        gx, gy, gth, gc, gs = self._batch_goals(references)
+        # to_frame, then goal_chained_state (8)
+        dx, dy = states[:, 0] - gx, states[:, 1] - gy
+        x1, y = gc * dx + gs * dy, -gs * dx + gc * dy
+        theta = np.mod(states[:, 2] - gth + math.pi, 2.0 * math.pi) - math.pi   # wrap_angle
+        phi = states[:, 3]
+        c = np.cos(theta)
+        clamped = np.abs(c) < g.cos_margin
+        c = np.where(clamped, np.where(c != 0.0, np.copysign(g.cos_margin, c), g.cos_margin), c)
+        x2, x3, x4 = np.tan(phi) / (wheelbase * c * c * c), np.sin(theta) / c, y
+        chi2, chi3, chi4 = x4, x3, x2
+        z2, z3, z4 = chi2, chi3, g.k1 * chi2 + chi4                                         # (60)
+        u1 = -g.k_u1 * x1 + self._batch_heat(t, z2, z3, z4)                                  # (67)
+        u2 = self._batch_steering_input(u1, chi2, chi3, chi4)                               # (73)
+        # chained_to_car (9)
+        sp, cp = np.sin(phi), np.cos(phi)
+        v1 = u1 / c
+        v2 = -3.0 * np.sin(theta) * sp * sp * u1 / (wheelbase * c * c) + wheelbase * c * c * c * cp * cp * u2
+        return v1, v2, ({"chained_singularity": clamped} if clamped.any() else {})
+
+    def _batch_path(self, t: float, states: np.ndarray, references: Any
+                    ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        g = self.gains
+        u1 = self.path_speed(t)
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is None:
+            tracker = self._batch_tracker = BatchPathSequenceTracker()
+        _s, d, theta_p, phi, c, dc, ddc = tracker.coordinates(states, references, 1.0 if u1 >= 0 else -1.0)
+        chi4, chi3, chi2, bad_e, bad_c = batch_path_chained(d, theta_p, phi, c, dc, self.wheelbase, g.cos_margin)
+        u2 = self._batch_steering_input(u1, chi2, chi3, chi4)                               # (73)
+        v1, v2 = batch_path_chained_inputs(u1, u2, d, theta_p, phi, c, dc, ddc, self.wheelbase, g.cos_margin)
+        guards = {"curvature_centre": bad_e, "perpendicular": bad_c}
+        return v1, v2, {k: v for k, v in guards.items() if v.any()}
 
 
 STRATEGY = SmoothTimeVarying
