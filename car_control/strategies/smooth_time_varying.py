@@ -202,6 +202,13 @@ class SmoothTimeVarying(Strategy):
             return self._batch_path(t, states, references)
         return self._batch_point(t, states, references)
 
+    def batch_tracker(self) -> BatchPathSequenceTracker:
+        """The per-run path trackers of the batch law in task path (created on first use)."""
+        tracker = getattr(self, "_batch_tracker", None)
+        if tracker is None:
+            tracker = self._batch_tracker = BatchPathSequenceTracker()
+        return tracker
+
     def batch_reset(self, rows: np.ndarray) -> None:
         """:meth:`reset` for the runs of boolean mask ``rows``."""
         tracker = getattr(self, "_batch_tracker", None)
@@ -275,9 +282,7 @@ class SmoothTimeVarying(Strategy):
                     ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         g = self.gains
         u1 = self.path_speed(t)
-        tracker = getattr(self, "_batch_tracker", None)
-        if tracker is None:
-            tracker = self._batch_tracker = BatchPathSequenceTracker()
+        tracker = self.batch_tracker()
         _s, d, theta_p, phi, c, dc, ddc = tracker.coordinates(states, references, 1.0 if u1 >= 0 else -1.0)
         chi4, chi3, chi2, bad_e, bad_c = batch_path_chained(d, theta_p, phi, c, dc, self.wheelbase, g.cos_margin)
         u2 = self._batch_steering_input(u1, chi2, chi3, chi4)                               # (73)
