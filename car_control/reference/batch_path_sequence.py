@@ -26,7 +26,7 @@ written in the same operation order as the scalar functions.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
@@ -47,36 +47,48 @@ def batch_margins(d: np.ndarray, theta_p: np.ndarray, c: np.ndarray, min_margin:
     return e, cp, bad_e, bad_c
 
 
+class BatchChained(NamedTuple):
+    """Chained coordinates (15) of N path configurations and the pieces the inputs reuse."""
+
+    x2: np.ndarray
+    x3: np.ndarray
+    x4: np.ndarray
+    curvature_centre: np.ndarray   # rows where 1 - d c was clamped
+    perpendicular: np.ndarray      # rows where cos(theta_p) was clamped
+    e: np.ndarray
+    cp: np.ndarray
+    sp: np.ndarray
+    tp: np.ndarray
+    tphi: np.ndarray
+
+
 def batch_path_chained(d: np.ndarray, theta_p: np.ndarray, phi: np.ndarray, c: np.ndarray, dc: np.ndarray,
-                       wheelbase: float, min_margin: float
-                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (15): (x2, x3, x4, curvature_centre, perpendicular) elementwise (x1 = s is not needed);
-    the last two are the rows where 1 - d c or cos(theta_p) was clamped (:func:`path_chained`)."""
+                       wheelbase: float, min_margin: float) -> BatchChained:
+    """Eq. (15) elementwise, as :func:`path_chained` (x1 = s is not needed) with its guards."""
     e, cp, bad_e, bad_c = batch_margins(d, theta_p, c, min_margin)
     sp = np.sin(theta_p)
     tp = sp / cp
-    x2 = -dc * d * tp - c * e * (1.0 + sp * sp) / (cp * cp) + e * e * np.tan(phi) / (wheelbase * cp * cp * cp)
-    return x2, e * tp, d, bad_e, bad_c
-
-
-def batch_path_chained_inputs(u1: Any, u2: np.ndarray, d: np.ndarray, theta_p: np.ndarray, phi: np.ndarray,
-                              c: np.ndarray, dc: np.ndarray, ddc: np.ndarray, wheelbase: float, min_margin: float
-                              ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`path_chained_inputs` elementwise: (v1, v2) = (e/cos(theta_p) u1, alpha2 (u2 - alpha1 u1)) (15)."""
-    e, cp, _bad_e, _bad_c = batch_margins(d, theta_p, c, min_margin)
-    # x2_partials
-    sp = np.sin(theta_p)
-    tp = sp / cp
-    q = (1.0 + sp * sp) / (cp * cp)
     tphi = np.tan(phi)
+    x2 = -dc * d * tp - c * e * (1.0 + sp * sp) / (cp * cp) + e * e * tphi / (wheelbase * cp * cp * cp)
+    return BatchChained(x2, e * tp, d, bad_e, bad_c, e, cp, sp, tp, tphi)
+
+
+def batch_path_chained_inputs(ch: BatchChained, u1: Any, u2: np.ndarray, d: np.ndarray, phi: np.ndarray,
+                              c: np.ndarray, dc: np.ndarray, ddc: np.ndarray, wheelbase: float
+                              ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`path_chained_inputs` elementwise: (v1, v2) = (e/cos(theta_p) u1, alpha2 (u2 - alpha1 u1)) (15),
+    with the clamped e, cos(theta_p) and the sines, tangents of ``ch`` (the same numbers the scalar
+    functions recompute)."""
+    e, cp, sp, tp, tphi = ch.e, ch.cp, ch.sp, ch.tp, ch.tphi
+    # x2_partials
+    q = (1.0 + sp * sp) / (cp * cp)
     p = tphi / (wheelbase * cp * cp * cp)
     d_s = -ddc * d * tp - dc * e * q + c * dc * d * q - 2.0 * e * d * dc * p
     d_d = -dc * tp + c * c * q - 2.0 * c * e * p
     d_th = (-dc * d / (cp * cp) - 4.0 * c * e * sp / (cp * cp * cp)
             + 3.0 * e * e * tphi * sp / (wheelbase * cp * cp * cp * cp))
     # path_alphas
-    tp = np.sin(theta_p) / cp
-    alpha1 = d_s + d_d * e * tp + d_th * (np.tan(phi) * e / (wheelbase * cp) - c)
+    alpha1 = d_s + d_d * e * tp + d_th * (tphi * e / (wheelbase * cp) - c)
     cphi = np.cos(phi)
     alpha2 = wheelbase * cp * cp * cp * cphi * cphi / (e * e)
     return e / cp * u1, alpha2 * (u2 - alpha1 * u1)
@@ -170,7 +182,9 @@ class BatchPathSequenceTracker:
         self._locate(states, rows, g, self.hint_s, out)
         s = out[0]
         # PathSequence.advance
-        forward = np.broadcast_to(np.asarray(direction) >= 0, (m,))
+        forward = np.asarray(direction) >= 0
+        if forward.ndim == 0:
+            forward = np.full(m, bool(forward))
         open_ = ~self._closed[g]
         ahead = forward & open_ & (s >= self._end[g]) & (seg + 1 < self._count)
         back = ~forward & open_ & (s <= self._start[g]) & (seg > 0)

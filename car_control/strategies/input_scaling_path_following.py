@@ -104,10 +104,12 @@ class InputScalingPathFollowing(Strategy):
         g = self.gains
         direction = np.where(np.asarray(u1) >= 0, 1.0, -1.0)
         _s, d, theta_p, phi, c, dc, ddc = self.batch_tracker().coordinates(states, references, direction)
-        chi4, chi3, chi2, bad_e, bad_c = batch_path_chained(d, theta_p, phi, c, dc, self.wheelbase, g.min_margin)
+        ch = batch_path_chained(d, theta_p, phi, c, dc, self.wheelbase, g.min_margin)
+        chi2, chi3, chi4 = ch.x4, ch.x3, ch.x2
         au1 = np.abs(u1)
         u2 = -g.k1 * au1 * chi2 - g.k2 * u1 * chi3 - g.k3 * au1 * chi4                       # (59)
-        v1, v2 = batch_path_chained_inputs(u1, u2, d, theta_p, phi, c, dc, ddc, self.wheelbase, g.min_margin)
+        v1, v2 = batch_path_chained_inputs(ch, u1, u2, d, phi, c, dc, ddc, self.wheelbase)
+        bad_e, bad_c = ch.curvature_centre, ch.perpendicular
         cos_p = np.cos(theta_p)
         reorient = np.abs(cos_p) < g.reorient_margin
         if reorient.any():

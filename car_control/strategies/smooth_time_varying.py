@@ -284,10 +284,11 @@ class SmoothTimeVarying(Strategy):
         u1 = self.path_speed(t)
         tracker = self.batch_tracker()
         _s, d, theta_p, phi, c, dc, ddc = tracker.coordinates(states, references, 1.0 if u1 >= 0 else -1.0)
-        chi4, chi3, chi2, bad_e, bad_c = batch_path_chained(d, theta_p, phi, c, dc, self.wheelbase, g.cos_margin)
+        ch = batch_path_chained(d, theta_p, phi, c, dc, self.wheelbase, g.cos_margin)
+        chi2, chi3, chi4 = ch.x4, ch.x3, ch.x2
         u2 = self._batch_steering_input(u1, chi2, chi3, chi4)                               # (73)
-        v1, v2 = batch_path_chained_inputs(u1, u2, d, theta_p, phi, c, dc, ddc, self.wheelbase, g.cos_margin)
-        guards = {"curvature_centre": bad_e, "perpendicular": bad_c}
+        v1, v2 = batch_path_chained_inputs(ch, u1, u2, d, phi, c, dc, ddc, self.wheelbase)
+        guards = {"curvature_centre": ch.curvature_centre, "perpendicular": ch.perpendicular}
         return v1, v2, {k: v for k, v in guards.items() if v.any()}
 
 
