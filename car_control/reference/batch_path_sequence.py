@@ -138,7 +138,11 @@ class BatchPathSequenceTracker:
                     j = refs[id(p)] = len(offsets)
                     offsets.append(len(segments))
                     counts.append(len(segs))
-                    segments.extend(self._paths.setdefault(id(sg), BatchPath(sg)) for sg in segs)
+                    for sg in segs:
+                        bp = self._paths.get(id(sg))
+                        if bp is None or bp.path is not sg:   # not a recycled id
+                            bp = self._paths[id(sg)] = BatchPath(sg)
+                        segments.append(bp)
                 ref_index[i] = j
             self._key = paths
             self._segments = segments
