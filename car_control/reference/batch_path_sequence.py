@@ -162,14 +162,26 @@ class BatchPathSequenceTracker:
         g = self._offset + self.segment
         return self._start[g], self._end[g], self.segment, self._count
 
-    def _locate(self, states: np.ndarray, rows: np.ndarray, g: np.ndarray, hint: np.ndarray,
+    def _locate(self, states: np.ndarray, rows: np.ndarray | None, g: np.ndarray, hint: np.ndarray,
                 out: list[np.ndarray]) -> None:
-        """Project the runs ``rows`` (indices) onto their global segments ``g`` with hints ``hint``."""
-        gids = np.unique(g)
-        for gid in gids:   # one call per distinct (reference, segment) in use
-            sel = rows if len(gids) == 1 else rows[g == gid]
-            h = hint if len(gids) == 1 else hint[g == gid]
-            got = self._segments[gid].locate(states[sel, 0], states[sel, 1], h)
+        """Project the runs ``rows`` (indices; None: all) onto their global segments ``g`` with hints
+        ``hint``, writing (s, d, theta_t, c, dc, ddc) into ``out``."""
+        first = g[0]
+        if (g == first).all():   # the common case: every run on the same segment of the same path
+            x = states[:, 0] if rows is None else states[rows, 0]
+            y = states[:, 1] if rows is None else states[rows, 1]
+            got = self._segments[first].locate(x, y, hint)
+            for o, v in zip(out, got):
+                if rows is None:
+                    o[:] = v
+                else:
+                    o[rows] = v
+            return
+        rows = np.arange(len(states)) if rows is None else rows
+        for gid in np.unique(g):   # one call per distinct (reference, segment) in use
+            here = g == gid
+            sel = rows[here]
+            got = self._segments[gid].locate(states[sel, 0], states[sel, 1], hint[here])
             for o, v in zip(out, got):
                 o[sel] = v
 
@@ -180,10 +192,9 @@ class BatchPathSequenceTracker:
         assert self.hint_s is not None and self.segment is not None
         m = len(states)
         out = [np.empty(m) for _ in range(6)]
-        rows = np.arange(m)
         seg = self.segment
         g = self._offset + seg
-        self._locate(states, rows, g, self.hint_s, out)
+        self._locate(states, None, g, self.hint_s, out)
         s = out[0]
         # PathSequence.advance
         forward = np.asarray(direction) >= 0
@@ -195,7 +206,7 @@ class BatchPathSequenceTracker:
         if ahead.any() or back.any():
             seg = seg + ahead - back
             g = self._offset + seg
-            moved = rows[ahead | back]
+            moved = np.flatnonzero(ahead | back)
             hint = np.where(forward, self._start[g], self._end[g])[moved]
             self._locate(states, moved, g[moved], hint, out)
             self.segment = seg
