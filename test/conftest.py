@@ -4,11 +4,20 @@ from __future__ import annotations
 
 import os
 import random
+import sys
 
-import pytest
+# numpy's libm-exact trigonometry (car_tools.batch_run.EXACT_NUMPY_ENV, as the sweep's workers run):
+# the batch path equals the scalar loop bit for bit, also on the chaotic runs of a sweep. It must be
+# set before numpy is imported (conftest is imported before any test module); subprocesses inherit it.
+_EXACT = {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+if "numpy" not in sys.modules:
+    for _key, _value in _EXACT.items():
+        os.environ.setdefault(_key, _value)
 
-from car_tools.processes import ProcessGroup, ros_environment
-from ros_clients import RosClient
+import pytest  # noqa: E402
+
+from car_tools.processes import ProcessGroup, ros_environment  # noqa: E402
+from ros_clients import RosClient  # noqa: E402
 
 
 def _pick_domain() -> int:

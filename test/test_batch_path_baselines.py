@@ -159,14 +159,14 @@ def test_batch_reset_after_refused_state(law):
         v1, v2, _g = _split(batch.batch_command(0.0, states, refs))
         _w1, w2, _h = _split(unreset.batch_command(0.0, states, refs))
         batch.batch_reset(~ok)
-        a, b, _nf, _sat = guarded_commands(bounds, ok, v1, v2)
+        a, b, *_flags = guarded_commands(bounds, ok, v1, v2)
         for i, strategy in enumerate(scalars):
             out = strategy.safe_command(0.0, tuple(states[i]), path, bounds)
             assert (a[i], b[i]) == pytest.approx((out.drive_velocity, out.steering_rate), abs=1e-12)
     assert abs(w2[0] - b[0]) > 1e-3   # the reset mattered
 
 
-#: Conditions of the sweep the batch vehicle simulates (lag and noise go to the scalar runner).
+#: Conditions of the sweep checked here (the lag and noise ones: test_batch_vehicle).
 BATCH_CONDITIONS = ("ideal", "rate_limit=3", "rate_limit=1", "delay=0.02", "delay=0.1")
 #: Chaotic runs: LQR with a 0.1 s delay (its servo, k_phi = 20 1/s, is unstable with it: the car spins,
 #: theta ~ -130 rad in 2 s); a 1e-15 m change of the start moves the final state by 1e-2 in the SCALAR
@@ -214,8 +214,9 @@ def test_sweep_runs_bitwise_with_exact_numpy_env():
 
 
 def test_unsupported_condition_goes_scalar_and_matches():
-    """A lag run (not in BatchVehicle) goes to the scalar runner; the batch runs beside it are unchanged."""
+    """A front-drive car (not in BatchVehicle) goes to the scalar runner; the batch runs beside it are unchanged."""
     runs = sweep_runs("stanley", ("ideal", "lag=0.05"), (0,), 0.5)
+    runs[1] = dataclasses.replace(runs[1], vehicle=dataclasses.replace(runs[1].vehicle, model="front_drive"))
     result = run_batch(runs)
     assert result.mode[0] == "batch" and result.mode[1].startswith("scalar")
     alone = run_batch([dataclasses.replace(runs[0])])

@@ -304,3 +304,13 @@ def test_input_guard_tokens_counted_per_bound():
     assert per_run[0] == {"saturated_speed_bound": {"count": 1, "first_time": 0.004},
                           "saturated_steering_rate_bound": {"count": 1, "first_time": 0.007}}
     assert per_run[1] == {} and list(per_run[2]) == ["saturated_speed_bound"]
+
+
+def test_the_suite_runs_with_the_exact_numpy_env():
+    """conftest sets EXACT_NUMPY_ENV before numpy is imported (as the sweep's workers run), and it is
+    conftest's copy of the constant."""
+    from car_tools.batch_run import numpy_matches_libm
+
+    assert all(os.environ.get(k) == v for k, v in EXACT_NUMPY_ENV.items())
+    if not numpy_matches_libm():
+        pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
