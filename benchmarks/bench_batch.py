@@ -1,7 +1,7 @@
 """Benchmark the batch path: batch steps/s against the scalar headless loop on the same runs.
 
-For each batch-capable law (approximate linearisation on ``fig05_approxlin_sinusoid``, rear-wheel
-feedback on ``path_circle_rear_wheel_feedback``; ideal car, 1 ms period) the runs start from states
+For each batch-capable law (:data:`SCENARIOS`: the law on one of its scenarios; ideal car, the
+scenario's period) the runs start from states
 drawn around the scenario's (seeded), ``--duration`` s each. For each N the batch
 runner (:func:`car_tools.batch_run.run_batch`) advances all N runs in lockstep; the scalar
 runner (:func:`car_tools.headless.simulate`) runs the first ``min(N, --scalar-runs)`` of the
@@ -34,13 +34,25 @@ from car_tools.scenario import load_scenario
 
 #: The batch-capable laws and the scenario each is timed on.
 SCENARIOS = {"approximate_linearization": "fig05_approxlin_sinusoid",
+             "dynamic_feedback_linearization": "fig12_dynfl_circle",
+             "static_feedback_linearization": "fig05_approxlin_sinusoid",
+             "input_scaling_path_following": "path_circle_input_scaling_path_following",
+             "smooth_time_varying": "path_circle_smooth_time_varying",
+             "nonsmooth_time_varying": "park_nonsmooth_time_varying",
+             "input_scaling_path_parking": "park_reeds_shepp",
+             "pure_pursuit": "path_circle_pure_pursuit",
+             "stanley": "path_circle_stanley",
              "rear_wheel_feedback": "path_circle_rear_wheel_feedback",
-             "dynamic_feedback_linearization": "fig12_dynfl_circle"}
+             "lqr": "path_circle_lqr"}
 
 
-def scenarios(n: int, duration: float, seed: int = 12, name: str = "fig05_approxlin_sinusoid") -> list:
-    """``n`` copies of ``name`` with start states spread around its own (x, y +-0.3 m, theta +-0.3 rad)."""
+def scenarios(n: int, duration: float, seed: int = 12, name: str = "fig05_approxlin_sinusoid",
+              strategy: str | None = None) -> list:
+    """``n`` copies of ``name`` (with ``strategy`` and its default gains if given) with start states
+    spread around its own (x, y +-0.3 m, theta +-0.3 rad)."""
     base = load_scenario(name, [f"duration={duration!r}"])
+    if strategy is not None and strategy != base.strategy.name:
+        base = dataclasses.replace(base, strategy=dataclasses.replace(base.strategy, name=strategy, gains={}))
     rng = np.random.default_rng(seed)
     x0, y0, th0, ph0 = base.initial_state
     out = []
@@ -68,17 +80,19 @@ def main(argv: list[str] | None = None) -> int:
     if args.sweep:
         return bench_sweep(args)
     for strategy in args.strategies:
-        print(f"\n{strategy} ({SCENARIOS[strategy]}, {args.duration:g} s per run, 1 ms period)")
-        bench(args, SCENARIOS[strategy])
+        base = load_scenario(SCENARIOS[strategy])
+        print(f"\n{strategy} ({SCENARIOS[strategy]}, {args.duration:g} s per run, "
+              f"{base.control_period * 1e3:g} ms period)")
+        bench(args, SCENARIOS[strategy], strategy)
     return 0
 
 
-def bench(args: argparse.Namespace, name: str) -> None:
+def bench(args: argparse.Namespace, name: str, strategy: str | None = None) -> None:
     """One table: N, scalar and batch steps/s, speed-up, largest final difference."""
     worst_all = 0.0
     print(f"{'N':>6} {'scalar steps/s':>15} {'batch steps/s':>14} {'speed-up':>9} {'max |diff|':>11}")
     for n in args.sizes:
-        runs = scenarios(n, args.duration, name=name)
+        runs = scenarios(n, args.duration, name=name, strategy=strategy)
         result = run_batch(runs)
         batch_rate = result.steps / result.loop_seconds
         m = min(n, args.scalar_runs)
