@@ -8,7 +8,8 @@ description: >-
   car; the chapter's figures use 1 ms), the car is integrated by RK4 in 4 substeps of 2.5 ms; LQR is
   designed at that period. Durations: circle and eight 20 s, sinusoid 10 s (success: RMS error of the
   steered point over the last 5 s below 2 cm), path circle 30 s (RMS over the last 10 s below 2 cm,
-  as the README's baseline table), parking 60 s (final distance to the goal below 5 cm); errors of
+  as the README's baseline table), parking 60 s (within 5 cm of the goal over the whole last 5 s: parked, not
+  passing through); errors of
   the TRUE car, so sensing noise only counts through what the controller does with it. 19 task x
   strategy pairs x 9 conditions x 6 seeds = 1026 runs.
 set: {control_period: 0.01}
@@ -49,7 +50,7 @@ tasks:
       - {name: mpc, scenario: path_circle_mpc}
   - name: park
     set: {duration: 60.0}
-    success: {metric: final_error, threshold: 0.05}
+    success: {metric: max_after, threshold: 0.05, after: 5.0}
     strategies:
       - {name: reeds_shepp, scenario: park_reeds_shepp}
       - {name: smooth_tv, scenario: park_smooth_time_varying}
