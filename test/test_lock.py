@@ -128,7 +128,7 @@ def test_the_environment_has_the_locked_versions():
 
 
 def _copy_inputs(dst: Path) -> Path:
-    for p in [*ROOT.glob("requirements*.txt"), ROOT / "setup.py", LOCK]:
+    for p in [*ROOT.glob("requirements*.txt"), ROOT / "setup.py"]:
         shutil.copy(p, dst / p.name)
     return dst
 
@@ -137,6 +137,7 @@ def test_the_staleness_check_sees_a_new_pin_and_ignores_comments(tmp_path):
     root = _copy_inputs(tmp_path)
     reqs = root / "requirements.txt"
     before = lock_inputs.inputs_hash(root)
+    (root / "requirements.lock").write_text(f"# inputs-sha256: {before}\n")  # a fresh lock, whatever ROOT's is
     reqs.write_text("# a comment only\n" + reqs.read_text(encoding="utf-8").replace("\n", "  \n") + "\n\n")
     assert lock_inputs.inputs_hash(root) == before
     assert lock_inputs.main(["--check", str(root)]) == 0
