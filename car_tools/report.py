@@ -2,8 +2,9 @@
 
 :func:`write_run_outputs` is shared by the headless runner, the ROS runner and ``car report``
 (:mod:`car_tools.report_cmd`, which also reads bags): ``trajectory.csv`` (t, x, y, theta, phi, v1, v2
-at full float precision), ``scenario.yaml`` (the resolved scenario), ``metrics.json`` and the PNG
-figures. :func:`analyse` turns a run's arrays into its metrics and figure inputs.
+at full float precision, then the reference and error columns of :mod:`car_tools.trajectory_columns`),
+``scenario.yaml`` (the resolved scenario), ``metrics.json`` and the PNG figures.
+:func:`analyse` turns a run's arrays into its metrics and figure inputs.
 """
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
+from car_control.reference.kinds import ReferenceKind, reference_kind
+
 COLUMNS = ("t", "x", "y", "theta", "phi", "v1", "v2")
 TRAJECTORY_CSV = "trajectory.csv"
 SCENARIO_YAML = "scenario.yaml"
@@ -21,25 +24,42 @@ METRICS_JSON = "metrics.json"
 
 
 # -- trajectory.csv ------------------------------------------------------------------------------
-def write_trajectory_csv(path: Path, arrays: Mapping[str, Any]) -> Path:
-    """``arrays`` as CSV with the columns :data:`COLUMNS`, every float as its shortest exact repr."""
-    cols = [np.asarray(arrays[c], dtype=float).tolist() for c in COLUMNS]
-    lines = [",".join(COLUMNS)]
-    lines.extend(f"{a!r},{b!r},{c!r},{d!r},{e!r},{f!r},{g!r}" for a, b, c, d, e, f, g in zip(*cols))
+def write_trajectory_csv(path: Path, arrays: Mapping[str, Any],
+                         columns: Mapping[str, Any] | None = None) -> Path:
+    """``arrays`` as CSV with the columns :data:`COLUMNS`, then the ``columns`` given (the reference
+    and error columns of :mod:`car_tools.trajectory_columns`, same length), every float as its
+    shortest exact repr, LF line ends. The :data:`COLUMNS` part of a line does not depend on
+    ``columns``: a reader of the first seven columns sees the same bytes with or without them."""
+    names = list(COLUMNS) + [str(c) for c in (columns or {})]
+    if len(set(names)) != len(names):
+        raise ValueError(f"trajectory.csv: duplicate column in {','.join(names)}")
+    data = [np.asarray(arrays[c], dtype=float) for c in COLUMNS]
+    data += [np.asarray(v, dtype=float) for v in (columns or {}).values()]
+    sizes = {v.size for v in data}
+    if len(sizes) != 1:
+        raise ValueError(f"trajectory.csv: columns of different lengths {sorted(sizes)}")
+    # One repr per float over the row-major flat list (C-level map), then rows of len(names) cells.
+    cells = list(map(repr, np.column_stack(data).ravel().tolist())) if data[0].size else []
+    lines = [",".join(names)]
+    lines.extend(map(",".join, zip(*[iter(cells)] * len(names))))
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
     return Path(path)
 
 
 def read_trajectory_csv(path: Path) -> dict[str, np.ndarray]:
-    """The arrays of a ``trajectory.csv`` (refuses files without the expected columns)."""
+    """The arrays of a ``trajectory.csv``: the :data:`COLUMNS` (required, first and in order) and any
+    reference or error columns after them (files written before those existed have none)."""
     with open(path, encoding="utf-8") as fh:
         header = fh.readline().strip().split(",")
-        if tuple(header) != COLUMNS:
-            raise ValueError(f"{path}: columns must be {','.join(COLUMNS)}, got {','.join(header)}")
+        if tuple(header[:len(COLUMNS)]) != COLUMNS or len(set(header)) != len(header):
+            raise ValueError(f"{path}: columns must start with {','.join(COLUMNS)} (each once), "
+                             f"got {','.join(header)}")
         data = np.loadtxt(fh, delimiter=",", ndmin=2)
     if data.size == 0:
         raise ValueError(f"{path}: no rows")
-    return {c: data[:, i].copy() for i, c in enumerate(COLUMNS)}
+    if data.shape[1] != len(header):
+        raise ValueError(f"{path}: {len(header)} columns in the header, {data.shape[1]} in the rows")
+    return {c: data[:, i].copy() for i, c in enumerate(header)}
 
 
 # -- scenario.yaml -------------------------------------------------------------------------------
@@ -93,8 +113,30 @@ def analyse(arrays: Mapping[str, np.ndarray], scenario: Any, reference: Any
         m = M.json_safe({"duration": float(t[-1] - t[0]), "rows": int(t.size), "kind": None,
                          "inputs": M.input_summary(arrays)})
         return m, {"kind": None}
+    point = M.steered_point_of(scenario.strategy.name)
+    if reference_kind(scenario.reference.kind) is ReferenceKind.PATH:
+        return _analyse_path(arrays, reference, scenario.vehicle.wheelbase, point)
     return M.analyse_run(arrays, scenario.reference.kind, reference, scenario.vehicle.wheelbase,
-                         steered_point=M.steered_point_of(scenario.strategy.name))
+                         steered_point=point)
+
+
+def _analyse_path(arrays: Mapping[str, np.ndarray], path: Any, wheelbase: float, point: str
+                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """:func:`car_tools.metrics.analyse_run` of a path run, with one projection pass that also keeps
+    the arc length ``s`` of each row (the figure inputs gain ``s``, for trajectory.csv)."""
+    from car_tools import metrics as M
+    from car_tools.trajectory_columns import path_coordinates
+
+    t = arrays["t"]
+    common = {"duration": float(t[-1] - t[0]) if t.size else 0.0, "rows": int(t.size), "steered_point": point}
+    if point != "rear_axle":
+        x, y = M.steered_xy(arrays["x"], arrays["y"], arrays["theta"], wheelbase, point)
+        arrays = {**arrays, "x": x, "y": y}
+    coords = path_coordinates(arrays, path)
+    err = {"d": coords["d"], "theta_p": coords["theta_p"]}
+    metrics = M.path_metrics(arrays, path, errors=err)
+    return M.json_safe({**common, **metrics}), {"kind": ReferenceKind.PATH, "wheelbase": wheelbase, "err": err,
+                                                "path_xy": M.path_xy(path), "s": coords["s"]}
 
 
 def write_run_outputs(out_dir: Path, arrays: Mapping[str, Any], scenario: Any, reference: Any = None, *,
@@ -116,7 +158,8 @@ def write_run_outputs(out_dir: Path, arrays: Mapping[str, Any], scenario: Any, r
     if extra:
         metrics["run"] = json_safe(dict(extra))
     if write_csv:
-        write_trajectory_csv(out_dir / TRAJECTORY_CSV, arrays)
+        from car_tools.trajectory_columns import extra_columns
+        write_trajectory_csv(out_dir / TRAJECTORY_CSV, arrays, extra_columns(plot))
     if scenario is not None:
         write_scenario_yaml(out_dir / SCENARIO_YAML, scenario)
     files = []
