@@ -14,6 +14,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from car_bag import reader
+from car_bag.flatten import flatten_message
 from car_common.frames import quaternion_to_yaw
 
 TRAJECTORY_COLUMNS = ("t", "x", "y", "theta", "phi", "v1", "v2")
@@ -117,44 +118,28 @@ def trajectory_from_bag(path: str | Path, namespace: str = "", gaps: dict[str, i
 
 
 def write_trajectory_csv(trajectory: dict[str, np.ndarray], path: str | Path) -> Path:
+    """The trajectory rebuilt from a bag as ``trajectory.csv`` (the seven run columns, LF line ends)."""
     path = Path(path)
     with open(path, "w", newline="") as f:
-        w = csv.writer(f)
+        w = csv.writer(f, lineterminator="\n")
         w.writerow(TRAJECTORY_COLUMNS)
         for row in zip(*(trajectory[c] for c in TRAJECTORY_COLUMNS)):
             w.writerow([repr(float(v)) for v in row])
     return path
 
 
-def flatten(msg: Any, prefix: str = "") -> dict[str, Any]:
-    """A message as flat ``field.sub`` columns; arrays become one ``[a, b]`` text cell."""
-    out: dict[str, Any] = {}
-    for name in msg.get_fields_and_field_types():
-        value = getattr(msg, name)
-        key = f"{prefix}{name}"
-        if hasattr(value, "get_fields_and_field_types"):
-            out.update(flatten(value, key + "."))
-        elif isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
-            items = value.tolist() if hasattr(value, "tolist") else list(value)
-            if items and hasattr(items[0], "get_fields_and_field_types"):
-                out[key] = f"[{len(items)} messages]"
-            else:
-                out[key] = "[" + ", ".join(repr(v) for v in items) + "]"
-        elif isinstance(value, bytes):
-            out[key] = value.hex()
-        else:
-            out[key] = value
-    return out
-
-
-def topic_file_name(topic: str) -> str:
-    return topic.strip("/").replace("/", "__") + ".csv"
+def topic_file_name(topic: str, table: str = "") -> str:
+    """``/car1/odom`` -> ``car1__odom.csv``; the table of a message array field (``markers``) ->
+    ``car1__markers.markers.csv`` (ROS names hold no dot, so the names cannot clash)."""
+    stem = topic.strip("/").replace("/", "__")
+    return f"{stem}.{table}.csv" if table else f"{stem}.csv"
 
 
 def export_csv(path: str | Path, out_dir: str | Path, topics: Iterable[str] | None = None,
                namespace: str = "") -> list[Path]:
-    """One CSV per topic (log_time_ns, publish_time_ns, flattened fields) and, if the bag has
-    odometry, ``trajectory.csv``. Returns the files written.
+    """One CSV per topic (log_time_ns, publish_time_ns, the fields flattened into columns as
+    :mod:`car_bag.flatten` says; a message array field gets a CSV of its own) and, if the bag has
+    odometry, ``trajectory.csv``. LF line ends. Returns the files written.
 
     The bag is checked whole before anything is written (BagError, one line); if a damaged chunk
     is met while exporting, the CSVs written so far are removed and the BagError raised."""
@@ -184,21 +169,30 @@ def export_csv(path: str | Path, out_dir: str | Path, topics: Iterable[str] | No
 
 def _export_topics(path: str | Path, out_dir: Path, topics: Iterable[str] | None,
                    written: list[Path]) -> None:
-    """Write one CSV per topic into ``out_dir``, appending each file to ``written`` as it opens."""
-    writers: dict[str, tuple[Any, csv.DictWriter]] = {}
+    """Write one CSV per topic (and one per message array field, :mod:`car_bag.flatten`) into
+    ``out_dir``, LF line ends, appending each file to ``written`` as it opens."""
+    writers: dict[tuple[str, str], tuple[Any, csv.DictWriter]] = {}
+
+    def write(topic: str, table: str, row: dict[str, Any]) -> None:
+        entry = writers.get((topic, table))
+        if entry is None:
+            file_path = out_dir / topic_file_name(topic, table)
+            handle = open(file_path, "w", newline="", encoding="utf-8")
+            written.append(file_path)
+            dict_writer = csv.DictWriter(handle, fieldnames=list(row), extrasaction="ignore", restval="",
+                                         lineterminator="\n")
+            dict_writer.writeheader()
+            entry = writers[(topic, table)] = (handle, dict_writer)
+        entry[1].writerow(row)
+
     try:
         for message, msg in reader.read_messages(path, topics):
-            row = {"log_time_ns": message.log_time_ns, "publish_time_ns": message.publish_time_ns,
-                   **flatten(msg)}
-            entry = writers.get(message.topic)
-            if entry is None:
-                file_path = out_dir / topic_file_name(message.topic)
-                handle = open(file_path, "w", newline="")
-                written.append(file_path)
-                dict_writer = csv.DictWriter(handle, fieldnames=list(row), extrasaction="ignore")
-                dict_writer.writeheader()
-                entry = writers[message.topic] = (handle, dict_writer)
-            entry[1].writerow(row)
+            flat = flatten_message(msg)
+            write(message.topic, "", {"log_time_ns": message.log_time_ns,
+                                      "publish_time_ns": message.publish_time_ns, **flat.row})
+            for table, rows in flat.children.items():
+                for row in rows:
+                    write(message.topic, table, {"log_time_ns": message.log_time_ns, **row})
     finally:
         for handle, _ in writers.values():
             handle.close()
