@@ -7,7 +7,8 @@ How a field becomes columns (names are the field path, dotted):
   ``pose.covariance.35`` (``name.<i>.<field>`` for messages);
 - a variable-length array of numbers, bools or strings (``sequence<double>``, ``string[]``): one
   cell, the elements joined by ``;`` (``velocity`` = ``3.0;-2.0``; empty for an empty array);
-  ``uint8``/``octet``/``char`` arrays (``byte[]`` data) as one hex string;
+  ``uint8``/``octet``/``char`` arrays (``byte[]`` data) as one hex string (a single ``octet``
+  field, ``DiagnosticStatus.level``, as its number);
 - a variable-length array of messages (``MarkerArray.markers``, ``Path.poses``,
   ``DiagnosticArray.status``): a column ``<field>.len`` (its length) in the row, and one row per
   element in a table of its own (:class:`Flat` ``children``, keyed by the field path, e.g.
@@ -82,7 +83,8 @@ def _walk(msg: Any, prefix: str, row: dict[str, Any], children: dict[str, list[d
             row[key] = cell(value)
             continue
         if isinstance(value, (bytes, bytearray)) and _element_type(type_name) in _BYTE_TYPES:
-            row[key] = bytes(value).hex()
+            # a scalar byte/octet (DiagnosticStatus.level) as its number, an array as hex
+            row[key] = value[0] if type_name in _BYTE_TYPES and len(value) == 1 else bytes(value).hex()
             continue
         items = _items(value)
         if _FIXED.search(type_name):

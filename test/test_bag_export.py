@@ -91,8 +91,26 @@ def test_cli_export_csv(tmp_path, capsys):
     assert float(rows[3]["v1"]) == 4.0
     with open(tmp_path / "csv" / "drive_cmd.csv") as f:
         cmd = list(csv.DictReader(f))
-    assert len(cmd) == 20 and cmd[2]["velocity"] == "[3.0, -2.0]"
+    assert len(cmd) == 20 and cmd[2]["velocity"] == "3.0;-2.0"
     assert int(cmd[2]["log_time_ns"]) == 2 * DT_NS + 5 * DT_NS
     with open(tmp_path / "csv" / "odom.csv") as f:
         odom = list(csv.DictReader(f))
     assert float(odom[1]["pose.pose.position.y"]) == 2.0
+
+
+def test_cli_export_is_lf_only(tmp_path):
+    make_bag(tmp_path / "run", n=5)
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    assert run(parser.parse_args(["export", str(tmp_path / "run"), "--csv", "--out", str(tmp_path / "csv")])) == 0
+    files = sorted((tmp_path / "csv").iterdir())
+    assert {f.name for f in files} == {"odom.csv", "joint_states.csv", "drive_cmd.csv", "trajectory.csv"}
+    for f in files:
+        data = f.read_bytes()
+        assert b"\r" not in data and data.endswith(b"\n") and b"messages]" not in data, f.name
+    with open(tmp_path / "csv" / "odom.csv", newline="") as f:
+        odom = list(csv.DictReader(f))
+    assert len(odom) == 5
+    assert [c for c in odom[0] if c.startswith("pose.covariance.")] == [f"pose.covariance.{i}" for i in range(36)]
+    assert float(odom[4]["pose.pose.orientation.w"]) == yaw_to_quaternion(0.4)[3]
+    assert odom[2]["header.stamp.nanosec"] == str(2 * DT_NS)
