@@ -68,7 +68,7 @@ def test_run_writes_the_files_with_the_right_columns(tmp_path):
     t5 = 5 * 10_000_000 * 1e-9
     assert diag[1 + 5] == f"{t5!r},{t5!r}"
     header = (out / "trajectory.csv").read_text().splitlines()[0]
-    assert header == "t,x,y,theta,phi,v1,v2"
+    assert header == "t,x,y,theta,phi,v1,v2,x_g,y_g,theta_g,phi_g,dist_g"  # a goal run's error columns after
     arrays = read_trajectory_csv(out / "trajectory.csv")
     assert arrays["t"].size == scenario.steps + 1 == 51
     np.testing.assert_array_equal(arrays["t"], np.arange(51) * 10_000_000 * 1e-9)
