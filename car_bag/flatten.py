@@ -20,6 +20,7 @@ Floats are written as their shortest exact repr (``nan``/``inf`` as such), integ
 """
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass, field
 from typing import Any
@@ -45,7 +46,7 @@ def is_message(value: Any) -> bool:
 
 def cell(value: Any) -> Any:
     """A scalar as a CSV cell: floats as their shortest exact repr, bytes as hex."""
-    if isinstance(value, float):
+    if type(value) is float:
         return repr(value)
     if isinstance(value, (bytes, bytearray)):
         return bytes(value).hex()
@@ -64,6 +65,31 @@ def _element_type(type_name: str) -> str:
     return type_name.split("[")[0]
 
 
+def _category(type_name: str) -> str:
+    """How a field of this rosidl type is flattened (see the module docstring)."""
+    element = _element_type(type_name)
+    if _FIXED.search(type_name):
+        return "fixed_msg" if "/" in element else "fixed"
+    if type_name.startswith("sequence<") or "[" in type_name:
+        if "/" in element:
+            return "seq_msg"
+        return "seq_bytes" if element in _BYTE_TYPES else "seq"
+    if "/" in type_name:
+        return "msg"
+    return "byte" if type_name in _BYTE_TYPES else "scalar"
+
+
+@functools.lru_cache(maxsize=None)
+def _plan(cls: type) -> tuple[tuple[str, str], ...]:
+    """(field, category) of a message class, in field order (computed once per class)."""
+    return tuple((name, _category(type_name)) for name, type_name in cls.get_fields_and_field_types().items())
+
+
+@functools.lru_cache(maxsize=4096)
+def _indexed(key: str, n: int) -> tuple[str, ...]:
+    return tuple(f"{key}.{i}" for i in range(n))
+
+
 def flatten_message(msg: Any) -> Flat:
     """``msg`` as a :class:`Flat` (see the module docstring for the columns)."""
     flat = Flat()
@@ -73,28 +99,26 @@ def flatten_message(msg: Any) -> Flat:
 
 def _walk(msg: Any, prefix: str, row: dict[str, Any], children: dict[str, list[dict[str, Any]]],
           index: dict[str, int]) -> None:
-    for name, type_name in msg.get_fields_and_field_types().items():
+    for name, category in _plan(type(msg)):
         value = getattr(msg, name)
         key = prefix + name
-        if is_message(value):
+        if category == "scalar":
+            row[key] = repr(value) if type(value) is float else cell(value)
+        elif category == "msg":
             _walk(value, key + ".", row, children, index)
-            continue
-        if isinstance(value, (str, int, float, bool)) or value is None:
-            row[key] = cell(value)
-            continue
-        if isinstance(value, (bytes, bytearray)) and _element_type(type_name) in _BYTE_TYPES:
+        elif category == "fixed":
+            row.update(zip(_indexed(key, len(value)), [repr(v) if type(v) is float else cell(v)
+                                                       for v in _items(value)]))
+        elif category == "seq":
+            row[key] = ";".join([repr(v) if type(v) is float else str(cell(v)) for v in _items(value)])
+        elif category in ("byte", "seq_bytes"):
             # a scalar byte/octet (DiagnosticStatus.level) as its number, an array as hex
-            row[key] = value[0] if type_name in _BYTE_TYPES and len(value) == 1 else bytes(value).hex()
-            continue
-        items = _items(value)
-        if _FIXED.search(type_name):
-            for i, item in enumerate(items):
-                if is_message(item):
-                    _walk(item, f"{key}.{i}.", row, children, index)
-                else:
-                    row[f"{key}.{i}"] = cell(item)
-            continue
-        if (items and is_message(items[0])) or ("/" in _element_type(type_name)):
+            row[key] = _bytes_cell(value, scalar=category == "byte")
+        elif category == "fixed_msg":
+            for i, item in enumerate(value):
+                _walk(item, f"{key}.{i}.", row, children, index)
+        else:  # seq_msg: a table of its own, one row per element
+            items = list(value)
             row[f"{key}.len"] = len(items)
             table = children.setdefault(key, [])
             for i, item in enumerate(items):
@@ -102,10 +126,16 @@ def _walk(msg: Any, prefix: str, row: dict[str, Any], children: dict[str, list[d
                 child_row: dict[str, Any] = dict(child_index)
                 _walk(item, key + ".", child_row, children, child_index)
                 table.append(child_row)
-            continue
-        if items and all(isinstance(v, (bytes, bytearray)) for v in items):
-            row[key] = b"".join(items).hex()
-        elif _element_type(type_name) in _BYTE_TYPES and all(isinstance(v, int) for v in items):
-            row[key] = bytes(items).hex()
-        else:
-            row[key] = ";".join(str(cell(v)) for v in items)
+
+
+def _bytes_cell(value: Any, scalar: bool) -> Any:
+    if isinstance(value, (bytes, bytearray)):
+        return value[0] if scalar and len(value) == 1 else bytes(value).hex()
+    if isinstance(value, (int, str)):
+        return value
+    items = _items(value)
+    if items and all(isinstance(v, str) for v in items):  # char[] as text
+        return "".join(items)
+    if items and all(isinstance(v, (bytes, bytearray)) for v in items):
+        return b"".join(items).hex()
+    return bytes(int(v) & 0xFF for v in items).hex()
