@@ -9,7 +9,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="bag_command", metavar="ACTION", required=True)
     info = sub.add_parser("info", help="files, duration, start, end and topics of a bag")
     info.add_argument("bag", help="bag folder or .mcap file")
-    export = sub.add_parser("export", help="export a bag to CSV (one file per topic + trajectory.csv)")
+    export = sub.add_parser("export", help="export a bag to CSV: one file per topic, its fields as columns "
+                                          "(a message array field in a file of its own), and trajectory.csv")
     export.add_argument("bag")
     export.add_argument("--csv", action="store_true", required=True, help="CSV output (the only format)")
     export.add_argument("--out", default=None, help="output folder (default: <bag>_csv)")
