@@ -34,7 +34,7 @@ FULL = {"fig34_nonsmooth_tv_I"}
 
 def read_csv(path: Path) -> np.ndarray:
     data = np.genfromtxt(path, delimiter=",", names=True)
-    assert data.dtype.names == ("t", "x", "y", "theta", "phi", "v1", "v2")
+    assert data.dtype.names[:7] == ("t", "x", "y", "theta", "phi", "v1", "v2")  # reference/error columns after
     return data
 
 

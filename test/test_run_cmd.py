@@ -135,7 +135,7 @@ def test_a_node_killed_during_a_run_leaves_its_outputs_marked_incomplete(node, m
     assert Path(died["log"]) == run / "logs" / f"{node}.log" and Path(died["log"]).is_file()
     # What the bag holds is written (for a killed recorder: recovered first).
     rows = (run / "trajectory.csv").read_text().splitlines()
-    assert rows[0] == "t,x,y,theta,phi,v1,v2" and len(rows) > 2
+    assert rows[0].startswith("t,x,y,theta,phi,v1,v2,") and len(rows) > 2  # reference/error columns after
     assert metrics["run"]["states"] == len(rows) - 1 < metrics["run"]["expected_states"]
     if node == "recorder":
         assert "recovered" in metrics["run"]["bag"]
