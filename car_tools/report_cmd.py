@@ -73,13 +73,42 @@ def _previous_metrics(path: Path) -> dict[str, Any]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("path", type=Path, help="run folder, bag folder or .mcap file")
     parser.add_argument("--out", type=Path, default=None,
-                        help="output folder (default: the run folder, or the folder holding the bag)")
+                        help="output folder (default: the run folder, or the folder holding the bag); "
+                             "with --animate, the animation file (.mp4 or .gif) or a folder for it")
     parser.add_argument("--no-figures", action="store_true", help="metrics only")
+    anim = parser.add_argument_group("animation (instead of the metrics and figures)")
+    anim.add_argument("--animate", action="store_true",
+                      help="write an animation of the car moving (default OUT: animation.mp4 in the run folder)")
+    anim.add_argument("--fps", type=float, default=None, help="frames per second of playback, 1 to 60 (default 20)")
+    anim.add_argument("--stride", type=int, default=None,
+                      help="draw every STRIDE-th row (default: real time at --fps, at most 300 frames)")
+    anim.add_argument("--format", choices=("mp4", "gif"), default=None,
+                      help="animation format (default: from the --out suffix, else mp4)")
+
+
+def _animate(args: argparse.Namespace) -> int:
+    from car_tools import animation
+
+    fps = animation.check_fps(animation.DEFAULT_FPS if args.fps is None else args.fps)
+    if args.stride is not None and args.stride < 1:
+        raise ValueError(f"--stride must be an integer >= 1 (rows per frame), got {args.stride}")
+    arrays, scenario, default_out = load_run(args.path)
+    out, fmt = animation.output_path(args.out, args.format, default_out)
+    if scenario is None:
+        print(f"car report: no scenario.yaml found for {args.path}: animating the motion only")
+    done = animation.write_animation(out, arrays, scenario, fmt=fmt, fps=fps, stride=args.stride)
+    print(f"car report: wrote {out} ({done['frames']} frames at {done['fps']:g} fps, "
+          f"x{done['speed']:.3g} real time, {done['wall_seconds']:.1f} s)")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
     from car_tools.metrics import summary_line
 
+    if args.animate:
+        return _animate(args)
+    if any(v is not None for v in (args.fps, args.stride, args.format)):
+        raise ValueError("--fps, --stride and --format need --animate")
     arrays, scenario, default_out = load_run(args.path)
     out = args.out or default_out
     from_csv = Path(args.path).is_dir() and (Path(args.path) / TRAJECTORY_CSV).is_file()
