@@ -54,6 +54,9 @@ def frame_indices(t: np.ndarray, fps: float = DEFAULT_FPS, stride: int | None = 
     if stride is not None:
         if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
             raise ValueError(f"--stride must be an integer >= 1 (rows per frame), got {stride}")
+        if n > 1 and stride >= n - 1:
+            raise ValueError(f"--stride {stride} leaves only the first and last of the run's {n} rows: "
+                             f"use a smaller --stride (below {n - 1})")
         idx = np.arange(0, n, int(stride))
     else:
         duration = float(t[-1] - t[0]) if n else 0.0
