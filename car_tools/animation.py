@@ -16,6 +16,7 @@ becomes 300 frames, shown as 15 s at 20 fps); ``stride`` instead takes every ``s
 from __future__ import annotations
 
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
@@ -299,7 +300,8 @@ def write_animation(path: Path, arrays: Mapping[str, Any], scenario: Any, *,
         from tqdm import tqdm
 
         frames = iter(tqdm(frames, total=idx.size, unit="frame", desc=f"car report: {Path(path).name}",
-                           dynamic_ncols=True, leave=False))
+                           file=sys.stderr, dynamic_ncols=True, leave=False,
+                           bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining} left, {rate_fmt}]"))
     tmp = Path(path).with_name(f".{Path(path).stem}.partial.{fmt}")
     try:
         WRITERS[fmt](tmp, frames, fps)

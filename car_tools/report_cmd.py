@@ -4,7 +4,8 @@ PATH is a run folder (``trajectory.csv`` and ``scenario.yaml``), a bag folder or
 For a bag the trajectory comes from :func:`car_bag.export.trajectory_from_bag` (rclpy's
 deserialization: this module is on the ROS side), and the reference from a ``scenario.yaml``
 beside the bag folder (a run folder holds both). The outputs are written by the pure
-:func:`car_tools.report.write_run_outputs`, as the runs write them.
+:func:`car_tools.report.write_run_outputs`, as the runs write them. With ``--animate`` only an
+animation is written instead (:func:`car_tools.animation.write_animation`, MP4 or GIF).
 """
 from __future__ import annotations
 
@@ -84,6 +85,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help="draw every STRIDE-th row (default: real time at --fps, at most 300 frames)")
     anim.add_argument("--format", choices=("mp4", "gif"), default=None,
                       help="animation format (default: from the --out suffix, else mp4)")
+    anim.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def _animate(args: argparse.Namespace) -> int:
@@ -96,7 +98,8 @@ def _animate(args: argparse.Namespace) -> int:
     out, fmt = animation.output_path(args.out, args.format, default_out)
     if scenario is None:
         print(f"car report: no scenario.yaml found for {args.path}: animating the motion only")
-    done = animation.write_animation(out, arrays, scenario, fmt=fmt, fps=fps, stride=args.stride)
+    done = animation.write_animation(out, arrays, scenario, fmt=fmt, fps=fps, stride=args.stride,
+                                       progress=not args.no_progress)
     print(f"car report: wrote {out} ({done['frames']} frames at {done['fps']:g} fps, "
           f"x{done['speed']:.3g} real time, {done['wall_seconds']:.1f} s)")
     return 0

@@ -128,3 +128,15 @@ def test_output_path(tmp_path):
     assert output_path(tmp_path / "a.GIF", None, tmp_path) == (tmp_path / "a.GIF", "gif")
     with pytest.raises(ValueError, match="--format"):
         output_path(None, "avi", tmp_path)
+
+
+def test_a_folder_without_scenario_draws_the_motion_only(run_folder, tmp_path, capsys):
+    from PIL import Image
+
+    (tmp_path / "trajectory.csv").write_bytes((run_folder / "trajectory.csv").read_bytes())
+    assert cli.main(["report", str(tmp_path), "--animate", "--format", "gif", "--stride", "60",
+                     "--no-progress"]) == 0
+    captured = capsys.readouterr()
+    assert "animating the motion only" in captured.out and "frame" not in captured.err
+    with Image.open(tmp_path / "animation.gif") as im:
+        assert im.n_frames == 51
