@@ -15,6 +15,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/strategies", glob("config/strategies/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE}/config/launch", glob("config/launch/*.yaml")),
     ],
     package_data={"car_tools": ["scenarios/*.yaml"]},
     # ROS 2 (rclpy, message packages) is deliberately not listed: on a full ROS install it comes

@@ -1,0 +1,75 @@
+"""Start the car's four nodes as ``car run default`` does, on a machine with a full ROS 2 install.
+
+    ros2 launch car_like_robot car.launch.py [params_file:=FILE] [strategy_params_file:=FILE]
+        [use_sim_time:=true|false] [record:=true|false] [bag:=DIR]
+
+The simulator, planner, controller and recorder (the executables of setup.py) get the parameters
+``car run default`` passes them, from the package's ``config/launch/default.yaml`` (one section per
+node) and ``config/launch/default_strategy.yaml`` (the controller's strategy and gains); both are
+generated from car run's own code and checked against it by test/test_launch_file.py.
+
+- ``params_file``: the nodes' parameters (a file with ``simulator``, ``planner``, ``controller``
+  and ``recorder`` sections; each node reads its own);
+- ``strategy_params_file``: read by the controller after ``params_file``, e.g. one of the
+  package's ``config/strategies/<name>.yaml`` (the strategy's default gains): it must steer along
+  the reference kind the planner publishes (the default scenario's is a trajectory);
+- ``use_sim_time``: the planner, controller and recorder on the simulator's ``/clock``;
+- ``record``: start the recorder (the simulator then waits for it to listen before t = 0);
+- ``bag``: the recorder's bag folder (empty: ``./rosbag2_<date>``).
+
+In lockstep the simulator waits (``wait_for_subscribers``) until the controller, and the recorder
+when there is one, listen, so start order does not matter; it exits at the scenario's duration and
+its exit ends the launch (the recorder is stopped with SIGINT, which closes the bag), as car run
+ends a run. Unlike car run, the launch places no process on a CPU and writes no trajectory.csv:
+``car report BAG`` gives the metrics and figures of the bag.
+"""
+# ruff: noqa: I001 - from the repository root, ruff takes this folder (launch/) for the launch package
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, Shutdown
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
+
+PACKAGE = "car_like_robot"
+BOOLEAN = ["true", "false"]
+
+
+def generate_launch_description() -> LaunchDescription:
+    """The launch arguments, then the recorder, planner, controller and simulator."""
+    config = PathJoinSubstitution([FindPackageShare(PACKAGE), "config", "launch"])
+    params_file = LaunchConfiguration("params_file")
+    strategy_file = LaunchConfiguration("strategy_params_file")
+    record = LaunchConfiguration("record")
+    use_sim_time = {"use_sim_time": ParameterValue(LaunchConfiguration("use_sim_time"), value_type=bool)}
+    # drive_cmd's subscribers, the simulator included, and odom's: the controller (+ the recorder).
+    subscribers = ParameterValue(PythonExpression(["2 if '", record, "'.lower() in ('true', '1') else 1"]),
+                                 value_type=int)
+    arguments = [
+        DeclareLaunchArgument("params_file", default_value=PathJoinSubstitution([config, "default.yaml"]),
+                              description="the nodes' parameters: simulator, planner, controller and recorder "
+                              "sections (default: those of 'car run default')"),
+        DeclareLaunchArgument("strategy_params_file",
+                              default_value=PathJoinSubstitution([config, "default_strategy.yaml"]),
+                              description="the controller's strategy and gains, read after params_file "
+                              "(e.g. config/strategies/<name>.yaml of the package)"),
+        DeclareLaunchArgument("use_sim_time", default_value="true", choices=BOOLEAN,
+                              description="planner, controller and recorder on the simulator's /clock"),
+        DeclareLaunchArgument("record", default_value="true", choices=BOOLEAN,
+                              description="record the run's topics into a bag"),
+        DeclareLaunchArgument("bag", default_value="",
+                              description="the bag folder, new or empty (default: ./rosbag2_<date>)"),
+    ]
+    recorder = Node(package=PACKAGE, executable="recorder", name="recorder", output="screen",
+                    parameters=[params_file, {**use_sim_time,
+                                              "output": ParameterValue(LaunchConfiguration("bag"), value_type=str)}],
+                    condition=IfCondition(record))
+    planner = Node(package=PACKAGE, executable="planner", name="planner", output="screen",
+                   parameters=[params_file, use_sim_time])
+    controller = Node(package=PACKAGE, executable="controller", name="controller", output="screen",
+                      parameters=[params_file, strategy_file, use_sim_time])
+    simulator = Node(package=PACKAGE, executable="simulator", name="simulator", output="screen",
+                     parameters=[params_file, {"wait_for_subscribers": subscribers}],
+                     on_exit=Shutdown(reason="the simulator reached the end of the run"))
+    return LaunchDescription([*arguments, recorder, planner, controller, simulator])
