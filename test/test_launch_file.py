@@ -22,7 +22,15 @@ from typing import Any
 
 import pytest
 
-from car_tools.launch_params import LAUNCH_PARAMS_DIR, RUN_SPECIFIC, WRITE_COMMAND, launch_files, parse_ros_args
+from car_tools.launch_params import (
+    LAUNCH_PARAMS_DIR,
+    RUN_SPECIFIC,
+    WRITE_COMMAND,
+    launch_files,
+    load_params_yaml,
+    params_yaml,
+    parse_ros_args,
+)
 from launch_standins import LaunchResult, resolve_launch
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -109,11 +117,13 @@ def expected_params(car_run: dict, node: str) -> dict[str, Any]:
 
 def test_launch_starts_the_nodes_car_run_starts_with_its_parameters(car_run):
     result = launch()
-    assert sorted(result.nodes) == sorted(car_run), "the launch file and car run start different nodes"
+    assert sorted(result.nodes) == sorted(car_run), (
+        f"the launch file starts {sorted(result.nodes)}, car run {sorted(car_run)}: add a Node to "
+        f"launch/car.launch.py and run '{WRITE_COMMAND}' (a new node's parameters land in the file)")
     for name, node in result.nodes.items():
         assert node.package == PACKAGE
         assert node.executable == name
-        assert node.name == name  # car run's nodes keep their own names (car_tools.ros_graph.OWN_NODES)
+        assert node.name == name  # as car run's: each node's own name
         params = {k: v for k, v in node.params.items() if k not in RUN_SPECIFIC.get(name, ())}
         expected = expected_params(car_run, name)
         wrong = {k: (params.get(k, "<missing>"), expected.get(k, "<not passed by car run>"))
@@ -122,9 +132,6 @@ def test_launch_starts_the_nodes_car_run_starts_with_its_parameters(car_run):
         assert not wrong, f"{name}: (launch, car run) differ: {wrong}; regenerate with '{WRITE_COMMAND}'"
         assert node.remappings == car_run[name][1]
     assert result.nodes["recorder"].params["output"] == ""  # ./rosbag2_<date>: a fresh bag every launch
-    from car_tools.ros_graph import OWN_NODES
-
-    assert sorted(result.nodes) == sorted(OWN_NODES)
 
 
 def test_shipped_parameter_files_are_the_generated_ones(car_run):
@@ -178,6 +185,19 @@ def test_the_simulator_ends_the_launch_and_bag_sets_the_recorder_output(tmp_path
     on_exit = result.nodes["simulator"].on_exit
     assert type(on_exit).__name__ == "Shutdown", "the simulator's exit must shut the launch down"
     assert all(node.on_exit is None for name, node in result.nodes.items() if name != "simulator")
+
+
+def test_values_survive_the_parameter_file_with_their_types():
+    values = [1e-05, 0.001, 12.5, -0.2, 1e+20, float("inf"), 4, 0, True, False, "lockstep", "1.0",
+              '{"size": 1.0}', "", [-0.2, 0.0], ["odom", "/clock"]]
+    text = params_yaml({"node": {f"p{i}": v for i, v in enumerate(values)}})
+    back = load_params_yaml(text)["node"]["ros__parameters"]
+    assert [back[f"p{i}"] for i in range(len(values))] == values
+    assert [type(back[f"p{i}"]) for i in range(len(values))] == [type(v) for v in values]
+    assert parse_ros_args(["-p", "a:=1e-05", "-p", "b:=4", "-p", 'c:="x y"', "-r", "odom:=odom2"]) == (
+        {"a": 1e-05, "b": 4, "c": "x y"}, [("odom", "odom2")])
+    with pytest.raises(ValueError, match="--params-file"):
+        parse_ros_args(["--params-file", "x.yaml"])
 
 
 def setup_data_files() -> list[tuple[str, list[str]]]:
