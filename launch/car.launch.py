@@ -20,8 +20,10 @@ generated from car run's own code and checked against it by test/test_launch_fil
 In lockstep the simulator waits (``wait_for_subscribers``) until the controller, and the recorder
 when there is one, listen, so start order does not matter; it exits at the scenario's duration and
 its exit ends the launch (the recorder is stopped with SIGINT, which closes the bag), as car run
-ends a run. Unlike car run, the launch places no process on a CPU and writes no trajectory.csv:
-``car report BAG`` gives the metrics and figures of the bag.
+ends a run. Unlike car run, the launch places no process on a CPU and writes only the bag: with
+the scenario beside it (``DIR/bag`` and ``DIR/scenario.yaml``, e.g. a copy of the package's
+``config/scenarios/default.yaml``), ``car report DIR/bag`` writes trajectory.csv, metrics.json and
+the figures into ``DIR``.
 """
 # ruff: noqa: I001 - from the repository root, ruff takes this folder (launch/) for the launch package
 from launch import LaunchDescription
