@@ -14,7 +14,7 @@ DIAGNOSTICS = "/diagnostics"   #: diagnostic_msgs/DiagnosticArray: counters of e
 
 # --- the decisions' outputs (controller -> simulator) -------------------------------------------
 DRIVE_CMD = "drive_cmd"        #: sensor_msgs/JointState: velocity [v1, v2] of joints [drive, steering]
-CMD_VEL = "cmd_vel"            #: geometry_msgs/TwistStamped: unicycle-style command (teleop)
+CMD_VEL = "cmd_vel"            #: geometry_msgs/Twist (TwistStamped: cmd_vel_stamped): unicycle-style command (teleop)
 INITIAL_POSE = "initialpose"   #: geometry_msgs/PoseWithCovarianceStamped: teleport the car
 
 # --- the planner's outputs (planner -> controller), latched -------------------------------------

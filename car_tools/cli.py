@@ -21,6 +21,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "report": ("car_tools.report_cmd", "metrics and figures of a run, from its output folder or a bag"),
     "compare": ("car_tools.compare", "one table (errors, convergence, effort, saturation) and figures of runs"),
     "sweep": ("car_tools.sweep", "Monte Carlo of headless runs: strategies x tasks x non-idealities x seeds"),
+    "teleop": ("car_tools.teleop", "drive the car from the keyboard: publish cmd_vel (Twist; --stamped: TwistStamped)"),
     "play": ("car_bag.player", "replay a bag onto its topics"),
     "bag": ("car_bag.cli", "inspect, export or recover bags (info | export | recover)"),
 }

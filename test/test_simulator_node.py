@@ -171,7 +171,8 @@ def test_help_lists_parameters():
 
 
 def test_cmd_vel_yaw_rate_becomes_a_steering_set_point(processes, ros_client):
-    from geometry_msgs.msg import TwistStamped
+    """cmd_vel is geometry_msgs/Twist by default (Nav2 on Jazzy, teleop_twist_keyboard)."""
+    from geometry_msgs.msg import Twist
 
     processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "control_period:=0.01", "-p", "wheelbase:=1.0"])
     yaw_rates = []
@@ -180,11 +181,11 @@ def test_cmd_vel_yaw_rate_becomes_a_steering_set_point(processes, ros_client):
         yaw_rates.append(msg.twist.twist.angular.z)
 
     ros_client.node.create_subscription(Odometry, "odom", on_odom, RELIABLE)
-    pub = ros_client.node.create_publisher(TwistStamped, "cmd_vel", 10)
+    pub = ros_client.node.create_publisher(Twist, "cmd_vel", 10)
 
     def send():
-        m = TwistStamped()
-        m.twist.linear.x, m.twist.angular.z = 1.0, 0.5
+        m = Twist()
+        m.linear.x, m.angular.z = 1.0, 0.5
         pub.publish(m)
 
     ros_client.node.create_timer(0.02, send)
@@ -198,7 +199,8 @@ def test_commands_and_poses_beyond_the_bounds_are_dropped_by_reason(processes, r
     from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
 
     processes.start_node("simulator", ["-p", "mode:=lockstep", "-p", "control_period:=0.01",
-                                       "-p", "republish_period:=0.1", "-p", "max_steering_rate:=20.0"])
+                                       "-p", "republish_period:=0.1", "-p", "max_steering_rate:=20.0",
+                                       "-p", "cmd_vel_stamped:=true"])
     log = OdomLog(ros_client)
     diag = Diagnostics(ros_client)
     drive = ros_client.node.create_publisher(JointState, "drive_cmd", RELIABLE)
@@ -261,9 +263,11 @@ def test_realtime_reads_commands_poses_and_publishes_diagnostics_at_every_period
 
 
 def test_realtime_1khz_cmd_vel_becomes_a_steering_set_point(processes, ros_client):
+    """TwistStamped with cmd_vel_stamped:=true."""
     from geometry_msgs.msg import TwistStamped
 
-    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "wheelbase:=1.0"])  # period 1 ms
+    processes.start_node("simulator", ["-p", "mode:=realtime", "-p", "wheelbase:=1.0",
+                                       "-p", "cmd_vel_stamped:=true"])  # period 1 ms
     yaw_rates = []
     ros_client.node.create_subscription(Odometry, "odom", lambda m: yaw_rates.append(m.twist.twist.angular.z),
                                         RELIABLE)

@@ -2,8 +2,10 @@
 :class:`car_sim.stepper.SimulatorCore`.
 
 Publishes ``odom``, ``joint_states``, ``/clock`` and ``/diagnostics``; subscribes ``drive_cmd``
-(the chapter's inputs), ``cmd_vel`` (yaw-rate convention, turned into a steering set-point
-atan(l * yaw_rate / v1) through the steering actuator model) and ``initialpose``.
+(the chapter's inputs), ``cmd_vel`` (geometry_msgs/Twist, or TwistStamped with
+``cmd_vel_stamped:=true``; yaw-rate convention, turned into a steering set-point
+atan(l * yaw_rate / v1) through the steering actuator model; in realtime it overrides ``drive_cmd``
+while fresh: :mod:`car_sim.nodes.cmd_vel`) and ``initialpose``.
 
 Modes (design.md, "Time and stepping"):
 - ``lockstep``: publish the state at t_k, wait for the drive_cmd stamped t_k, integrate to t_k+1.
@@ -46,26 +48,27 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from car_common.bounds import bounds_from, pose_problem
-from car_common.contract import CLOCK, CMD_VEL, DIAGNOSTICS, DRIVE_CMD, INITIAL_POSE, JOINT_STATES, ODOM
+from car_common.contract import CLOCK, DIAGNOSTICS, DRIVE_CMD, INITIAL_POSE, JOINT_STATES, ODOM
 from car_common.frames import quaternion_to_yaw
 from car_common.parameters import help_lines
-from car_common.ros.codecs import WorldWire, ns_to_time, time_to_ns
+from car_common.ros.codecs import WorldWire, ns_to_time
 from car_common.ros.loops import SubscriptionPoller, spin_for, spin_lockstep
 from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.qos import STREAM_QOS
 from car_common.ros.startup import create_node, freeze_heap
 from car_common.types import DriveCommand
+from car_sim.nodes.cmd_vel import CmdVelInput
 from car_sim.nodes.realtime import RealtimeTicks, run_realtime
 from car_sim.nodes.simulator_params import PARAMETERS, vehicle_config
 from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore
-from car_sim.vehicle import Vehicle, initial_state_problem, steering_for_yaw_rate
+from car_sim.vehicle import Vehicle, initial_state_problem
 
 INF = math.inf
 
@@ -97,7 +100,8 @@ class SimulatorNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         # Raw: the hot path reads the fields straight from the CDR (car_common.ros.codecs).
         self.drive_sub = self.create_subscription(JointState, DRIVE_CMD, self.on_drive_cmd, reliable, raw=True)
-        self.cmd_vel_sub = self.create_subscription(TwistStamped, CMD_VEL, self.on_cmd_vel, 10)
+        self.cmd_vel = CmdVelInput(self, self.core, self.p["cmd_vel_stamped"], self.core.cmd_timeout_ns, self._submit)
+        self.cmd_vel_sub = self.cmd_vel.subscription
         self.initial_pose_sub = self.create_subscription(PoseWithCovarianceStamped, INITIAL_POSE,
                                                          self.on_initial_pose, 10)
         self.create_timer(1.0, self.publish_diagnostics)
@@ -132,6 +136,7 @@ class SimulatorNode(Node):
             self._first_publish_wall = self._last_publish_wall
 
     def publish_diagnostics(self) -> None:
+        self.cmd_vel.check_publishers()
         c = self.core
         status = DiagnosticStatus(name="simulator", hardware_id="car_like_robot")
         status.level = DiagnosticStatus.WARN if (c.dropped or c.watchdog.stopped) else DiagnosticStatus.OK
@@ -140,7 +145,8 @@ class SimulatorNode(Node):
         values = {"mode": c.mode, "sim_time": f"{c.time_ns * 1e-9:.9f}", "steps": str(c.steps),
                   "accepted_commands": str(c.accepted), "dropped_commands": str(sum(c.dropped.values())),
                   "watchdog_trips": str(c.watchdog.trips), "realtime_overruns": str(self.ticks.clock.overruns),
-                  "last_drop": c.last_drop}
+                  "last_drop": c.last_drop, "cmd_vel_type": self.cmd_vel.type_name,
+                  "drive_cmd_overridden": str(self.cmd_vel.overridden)}
         if c.mode == REALTIME:
             values.update(self.ticks.values(c.command_time_ns))
         values.update({f"dropped_{k}": str(v) for k, v in sorted(c.dropped.items())})
@@ -200,6 +206,8 @@ class SimulatorNode(Node):
         if command is None:
             self.core.drop(reason)
             return
+        if self.cmd_vel.overrides_drive_cmd():
+            return
         self._submit(command, stamp_ns)
 
     def _submit(self, command: DriveCommand, stamp_ns: int) -> None:
@@ -209,19 +217,6 @@ class SimulatorNode(Node):
         accepted = self.core.submit(command, stamp_ns)
         if accepted and self.core.mode == LOCKSTEP:
             self._after_command()
-
-    def on_cmd_vel(self, msg: TwistStamped) -> None:
-        v1, yaw_rate = msg.twist.linear.x, msg.twist.angular.z
-        if not (math.isfinite(v1) and math.isfinite(yaw_rate)):
-            self.core.drop("non_finite")
-            return
-        angle = steering_for_yaw_rate(v1, yaw_rate, self.core.vehicle.config.wheelbase)
-        if angle is None:
-            angle = self.core.vehicle.steering_setpoint  # cannot turn on the spot: hold the steering
-        lim = self.core.vehicle.config.actuators.steering_angle_limit
-        angle = max(-lim, min(lim, angle))
-        stamp = time_to_ns(msg.header.stamp)
-        self._submit(DriveCommand(v1, 0.0, angle), stamp if self.core.mode == LOCKSTEP else self.core.time_ns)
 
     def on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
         p = msg.pose.pose

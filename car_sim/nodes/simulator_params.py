@@ -28,6 +28,8 @@ PARAMETERS = [
     Spec("duration", 0.0, "Exit after this much sim time (0: run until stopped).", "s", minimum=0.0),
     Spec("real_time_factor", 1.0, "Realtime mode: sim seconds per wall second.", minimum=0.0,
          exclusive_minimum=True, maximum=100.0),
+    Spec("cmd_vel_stamped", False, "cmd_vel type: false = geometry_msgs/Twist (Nav2, teleop_twist_keyboard), "
+         "true = geometry_msgs/TwistStamped."),
     Spec("republish_period", 0.2, "Lockstep: re-publish the state while waiting for a command, wall s.", "s",
          minimum=0.0, exclusive_minimum=True),
     Spec("wait_for_subscribers", 0, "Before t=0, wait until odom, joint_states and /clock have this many "
