@@ -1,11 +1,13 @@
 """``car teleop``: drive the car from the keyboard, publishing ``cmd_vel`` at a fixed rate.
 
 Publishes ``geometry_msgs/Twist`` (what the simulator subscribes by default), or
-``geometry_msgs/TwistStamped`` (frame ``base_link``, stamped with the node's sim time) with
-``--stamped`` for a simulator started with ``cmd_vel_stamped:=true``. The keys
+``geometry_msgs/TwistStamped`` (frame ``base_link``, stamped with the node's clock: wall time, or
+sim time with ``--use-sim-time``) with ``--stamped`` for a simulator started with
+``cmd_vel_stamped:=true`` (in realtime the simulator does not use the stamp). The keys
 (:mod:`car_tools.teleop_keys`) are teleop_twist_keyboard's; a command is held ``--key-timeout``
 seconds after the last key (hold a key to keep driving), then zero is published. The terminal is
-put in cbreak mode (no echo, one key at a time) and always restored on exit, errors included.
+put in cbreak mode (no echo, one key at a time, Ctrl-C read as a key) and always restored on exit,
+errors and signals included.
 
 Without a terminal on stdin it refuses (exit code 2) unless ``--script KEYS`` gives the keys, one
 per publish period (``'i*20 u*10 space*5'``: 2 s forward, 1 s forward-left, stop, at 10 Hz); a
@@ -62,6 +64,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "key-repeat delay; 0: hold the command until the next key)")
     parser.add_argument("--stamped", action="store_true",
                         help="publish geometry_msgs/TwistStamped (simulator with cmd_vel_stamped:=true)")
+    parser.add_argument("--use-sim-time", action="store_true",
+                        help="--stamped: stamp with sim time (/clock) instead of wall time")
     parser.add_argument("--topic", default=CMD_VEL, help=f"topic (default {CMD_VEL})")
     parser.add_argument("--script", metavar="KEYS", default=None,
                         help="no terminal: these keys, one per publish period ('i*20 u*10 space'), then stop")
@@ -75,7 +79,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 class Publisher:
     """The teleop node and its cmd_vel publisher, in a context of its own."""
 
-    def __init__(self, topic: str, stamped: bool) -> None:
+    def __init__(self, topic: str, stamped: bool, use_sim_time: bool = False) -> None:
         import rclpy
         from geometry_msgs.msg import Twist, TwistStamped
         from rclpy.parameter import Parameter
@@ -85,7 +89,7 @@ class Publisher:
         self.context = rclpy.Context()
         # Python keeps SIGINT: Ctrl-C raises KeyboardInterrupt, so the terminal is restored.
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        overrides = [Parameter("use_sim_time", Parameter.Type.BOOL, stamped)]
+        overrides = [Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time)]
         self.node = rclpy.create_node("teleop", context=self.context, parameter_overrides=overrides)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -132,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     bounds = Bounds()
     state = Teleop(args.speed, args.turn, args.key_timeout, bounds.max_speed, bounds.max_steering_rate)
-    pub = Publisher(args.topic, args.stamped)
+    pub = Publisher(args.topic, args.stamped, args.use_sim_time)
     period = 1.0 / args.rate
     try:
         if script is not None:
@@ -177,6 +181,11 @@ def _run_terminal(pub: Publisher, state: Teleop, period: float) -> None:
           f"{HELP}\n{state.status()}", file=sys.stderr, flush=True)
     try:
         tty.setcbreak(fd)
+        # Ctrl-C and Ctrl-D arrive as keys (quit), with or without a controlling terminal;
+        # Ctrl-Z cannot suspend a teleop that is driving.
+        attrs = termios.tcgetattr(fd)
+        attrs[3] &= ~termios.ISIG
+        termios.tcsetattr(fd, termios.TCSADRAIN, attrs)
         next_s = time.monotonic()
         while True:
             now = time.monotonic()

@@ -67,9 +67,9 @@ class Car:
         return int(self.diag.get(key, "0"))
 
 
-def _teleop(processes, client, car: Car, keys: str, timeout: float = 60.0) -> None:
+def _teleop(processes, client, car: Car, keys: str, timeout: float = 60.0, stamped: bool = False) -> None:
     """Run ``car teleop --script KEYS`` to its end, serving the client meanwhile."""
-    proc = processes.start("teleop", command(README_TELEOP, "--script", keys))
+    proc = processes.start("teleop", command(README_TELEOP, "--script", keys, *(["--stamped"] if stamped else [])))
     assert client.spin_until(lambda: proc.poll() is not None, timeout), "car teleop did not end its script"
     assert proc.returncode == 0, (processes.log_dir / "teleop.log").read_text(errors="replace")
 
@@ -126,6 +126,61 @@ def test_teleop_takes_the_car_from_the_controller_and_gives_it_back(processes, r
     assert ros_client.spin_until(lambda: proc.poll() is not None, 30.0)
     assert ros_client.spin_until(lambda: abs(car.v) > 0.1, 30.0), "the controller did not take the car back"
     assert all(p.poll() is None for p in procs), "planner or controller died"
+
+
+@pytest.mark.ros
+def test_stamped_teleop_drives_a_stamped_simulator_and_a_plain_twist_is_named(processes, ros_client):
+    processes.start("simulator", command(README_SIMULATOR, "-p", "cmd_vel_stamped:=true"))
+    car = Car(ros_client)
+    assert ros_client.spin_until(lambda: car.count > 100, 30.0), "no odometry from the simulator"
+    proc = processes.start("teleop", command(README_TELEOP, "--script", "i*15", "--wait", "0"))   # plain Twist
+    log = processes.log_dir / "simulator.log"
+    assert ros_client.spin_until(lambda: "publishes geometry_msgs/msg/Twist on cmd_vel" in log.read_text(), 20.0)
+    assert ros_client.spin_until(lambda: proc.poll() is not None, 30.0)
+    assert car.x == 0.0 and "cmd_vel_stamped:=false" in log.read_text()
+    _teleop(processes, ros_client, car, "i*20 space", stamped=True)
+    assert car.x > 0.3, f"TwistStamped from car teleop --stamped did not drive the car: x = {car.x} m"
+    assert car.diag.get("cmd_vel_type") == "geometry_msgs/msg/TwistStamped"
+
+
+@pytest.mark.ros
+def test_teleop_in_a_terminal_reads_keys_and_restores_it(ros_env):
+    import os
+    import pty
+    import select
+    import termios
+    import time
+
+    master, slave = pty.openpty()
+    before = termios.tcgetattr(slave)
+    proc = subprocess.Popen(command(README_TELEOP), stdin=slave, stdout=slave, stderr=slave, env=ros_env,
+                            start_new_session=True)
+    out = b""
+
+    def read_until(text: bytes, timeout: float) -> bool:
+        nonlocal out
+        end = time.monotonic() + timeout
+        while text not in out and time.monotonic() < end:
+            if select.select([master], [], [], 0.1)[0]:
+                out += os.read(master, 4096)
+        return text in out
+
+    try:
+        assert read_until(b"speed 0.5 m/s", 30.0), out
+        during = termios.tcgetattr(slave)
+        assert not during[3] & (termios.ICANON | termios.ECHO | termios.ISIG)
+        os.write(master, b"i\x1b[Aq")
+        assert read_until(b"speed 0.55 m/s, turn 1.1 rad/s", 10.0), out
+        os.write(master, b"\x03")   # Ctrl-C: quit
+        assert proc.wait(30) == 0
+        assert read_until(b"car teleop: stopped", 5.0), out
+        assert termios.tcgetattr(slave) == before
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(10)
+        os.close(master)
+        os.close(slave)
 
 
 def test_teleop_refuses_without_a_terminal():
