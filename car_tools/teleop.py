@@ -123,8 +123,8 @@ class Publisher:
 
 def run(args: argparse.Namespace) -> int:
     script = parse_script(args.script) if args.script is not None else None   # ValueError: exit 2
-    if args.stop_repeats < 1:
-        raise ValueError(f"--stop-repeats must be >= 1, got {args.stop_repeats}")
+    if not 1 <= args.stop_repeats <= 1000:
+        raise ValueError(f"--stop-repeats must be in [1, 1000], got {args.stop_repeats}")
     if script is None and not sys.stdin.isatty():
         print("car teleop: error: stdin is not a terminal; run it in a terminal, or give the keys with "
               "--script KEYS (e.g. --script 'i*20 u*10 space')", file=sys.stderr)
@@ -136,7 +136,12 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     bounds = Bounds()
     state = Teleop(args.speed, args.turn, args.key_timeout, bounds.max_speed, bounds.max_steering_rate)
-    pub = Publisher(args.topic, args.stamped, args.use_sim_time)
+    if not (math.isfinite(args.wait) and 0 <= args.wait <= 3600):
+        raise ValueError(f"--wait must be in [0, 3600] s, got {args.wait}")
+    try:
+        pub = Publisher(args.topic, args.stamped, args.use_sim_time)
+    except Exception as exc:  # noqa: BLE001 - rclpy's refusals (a bad topic name) as one line
+        raise ValueError(f"--topic {args.topic!r}: {' '.join(str(exc).split())}") from exc
     period = 1.0 / args.rate
     try:
         if script is not None:

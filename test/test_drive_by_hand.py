@@ -17,7 +17,7 @@ from car_tools.teleop_keys import MOVES, Teleop, key_names, parse_script
 #: The README's commands ("Drive it by hand"), word for word.
 README_SIMULATOR = "simulator --ros-args -p mode:=realtime"
 README_TELEOP = "car teleop"
-README_PLANNER = ("planner --ros-args -p reference_kind:=path -p curve:=circle "
+README_PLANNER = ("planner --ros-args -p reference_kind:=path -p curve:=circle -p duration:=300.0 "
                   "-p 'curve_params:=\"{radius: 3.0}\"' -p use_sim_time:=true")
 README_CONTROLLER = ("controller --ros-args --params-file config/strategies/pure_pursuit.yaml "
                      "-p mode:=realtime -p use_sim_time:=true")
@@ -133,7 +133,7 @@ def test_stamped_teleop_drives_a_stamped_simulator_and_a_plain_twist_is_named(pr
     processes.start("simulator", command(README_SIMULATOR, "-p", "cmd_vel_stamped:=true"))
     car = Car(ros_client)
     assert ros_client.spin_until(lambda: car.count > 100, 30.0), "no odometry from the simulator"
-    proc = processes.start("teleop", command(README_TELEOP, "--script", "i*15", "--wait", "0"))   # plain Twist
+    proc = processes.start("teleop", command(README_TELEOP, "--script", "i*60", "--wait", "0"))   # plain Twist, 6 s
     log = processes.log_dir / "simulator.log"
     assert ros_client.spin_until(lambda: "publishes geometry_msgs/msg/Twist on cmd_vel" in log.read_text(), 20.0)
     assert ros_client.spin_until(lambda: proc.poll() is not None, 30.0)
@@ -191,11 +191,12 @@ def test_teleop_refuses_without_a_terminal():
 
 
 @pytest.mark.parametrize("args", [["--script", "i*x"], ["--script", "Q"], ["--speed", "nan"], ["--rate", "0"],
-                                  ["--key-timeout", "-1"]])
+                                  ["--key-timeout", "-1"], ["--script", "i", "--topic", "bad topic!"],
+                                  ["--script", "i", "--wait", "-1"]])
 def test_teleop_refuses_bad_options(args):
     proc = subprocess.run(command(README_TELEOP, *args), stdin=subprocess.DEVNULL, capture_output=True,
                           text=True, timeout=60, cwd=ROOT)
-    assert proc.returncode == 2 and args[0] in proc.stderr, proc.stderr
+    assert proc.returncode == 2 and args[-2] in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
 
 
 @pytest.mark.ros
