@@ -182,8 +182,6 @@ def _run_terminal(pub: Publisher, state: Teleop, period: float) -> None:
 
     fd = sys.stdin.fileno()
     saved = termios.tcgetattr(fd)
-    print(f"car teleop: publishing {pub.msg_type.__name__} on {pub.pub.topic_name} at {1 / period:g} Hz\n"
-          f"{HELP}\n{state.status()}", file=sys.stderr, flush=True)
     try:
         tty.setcbreak(fd)
         # Ctrl-C and Ctrl-D arrive as keys (quit), with or without a controlling terminal;
@@ -191,6 +189,8 @@ def _run_terminal(pub: Publisher, state: Teleop, period: float) -> None:
         attrs = termios.tcgetattr(fd)
         attrs[3] &= ~termios.ISIG
         termios.tcsetattr(fd, termios.TCSADRAIN, attrs)
+        print(f"car teleop: publishing {pub.msg_type.__name__} on {pub.pub.topic_name} at {1 / period:g} Hz\n"
+              f"{HELP}\n{state.status()}", file=sys.stderr, flush=True)
         next_s = time.monotonic()
         while True:
             now = time.monotonic()
@@ -205,9 +205,11 @@ def _run_terminal(pub: Publisher, state: Teleop, period: float) -> None:
                 for key in key_names(data):
                     if key in QUIT:
                         return
-                    speed_key = key in ("q", "z", "w", "x", "e", "c")
-                    if state.press(key, time.monotonic()) and speed_key:
-                        print(f"\r{state.status()}    ", end="", file=sys.stderr, flush=True)
+                    now = time.monotonic()
+                    if state.press(key, now):
+                        v, w = state.command(now)
+                        print(f"\r{state.status()}; command {v:+.3g} m/s, {w:+.3g} rad/s    ", end="",
+                              file=sys.stderr, flush=True)
             pub.executor.spin_once(timeout_sec=0.0)
     finally:
         termios.tcsetattr(fd, termios.TCSADRAIN, saved)
