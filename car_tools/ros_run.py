@@ -180,6 +180,15 @@ def _wait_for_controller_reference(executor, last: dict, procs: ProcessGroup, de
     return None
 
 
+def _start_live(procs: ProcessGroup, args: argparse.Namespace, quiet: bool) -> None:
+    """``--live``: the Foxglove bridge (car_bag.live_node), stopped with the run like any node."""
+    host, port = args.live_host, args.live_port
+    procs.start("live", [sys.executable, "-m", "car_bag.live_node", "--ros-args", *_p("host", host), *_p("port", port)])
+    if not quiet:
+        print(f"[car run] live view on ws://{host}:{port} (Foxglove: Open connection > Foxglove WebSocket)",
+              file=sys.stderr, flush=True)
+
+
 def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None = None) -> dict[str, Any]:
     """Run ``scenario`` over ROS into ``out_dir``; returns the metrics.
 
@@ -240,6 +249,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         with ProcessGroup(env, log_dir=log_dir, placement=placement) as procs:
             procs.start_node("recorder", _p("use_sim_time", True) + _p("output", str(bag_dir))
                              + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
+            if getattr(args, "live", False):
+                _start_live(procs, args, quiet)
             procs.start_node("planner", planner_args(scenario))
             procs.start_node("controller", controller_args(scenario, mode))
             # Still listening (our three nodes publish neither odom nor /clock) before our simulator.
@@ -280,7 +291,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                 failure = {"node": "simulator", **describe_exit(sim.returncode)}
             wall = time.monotonic() - started
             recorder_running = _running(procs, "recorder")
-            for name in ("simulator", "controller", "planner", "recorder"):
+            for name in ("simulator", "controller", "planner", *(["live"] if getattr(args, "live", False) else []),
+                         "recorder"):
                 code = procs.stop(name, timeout=10.0)
                 if name == "recorder" and code not in (0, None, -2) and failure is None:
                     failure = {"node": "recorder", **describe_exit(code), "at_stop": recorder_running}

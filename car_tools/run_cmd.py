@@ -51,6 +51,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                           "sequential, so this saves a cross-core wake-up per message. none: default "
                           "scheduling. Realtime runs are never placed. Results are identical either way")
     ros.add_argument("--quiet", action="store_true", help="no progress lines")
+    ros.add_argument("--live", action="store_true",
+                     help="serve the run's topics to Foxglove while it runs (WebSocket; open the connection "
+                          "ws://localhost:PORT in the Foxglove app; layout in config/foxglove/)")
+    ros.add_argument("--live-port", type=int, default=8765, metavar="PORT", help="port of --live (default 8765)")
+    ros.add_argument("--live-host", default="127.0.0.1", metavar="HOST",
+                     help="address --live binds to (default 127.0.0.1: this machine only)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -103,6 +109,21 @@ def _check_ros_options(args: argparse.Namespace) -> None:
         raise ValueError(f"--domain-check must be in [0, 60] s, got {args.domain_check}")
     if args.timeout is not None and not (args.timeout > 0 and args.timeout < float("inf")):
         raise ValueError(f"--timeout must be > 0 s, got {args.timeout}")
+    if getattr(args, "live", False):
+        _check_live(args)
+
+
+def _check_live(args: argparse.Namespace) -> None:
+    """--live needs a ROS run and a port the server can listen on now."""
+    if args.headless:
+        raise ValueError("--live serves a ROS run's topics: it cannot be used with --headless")
+    if not 1 <= args.live_port <= 65535:
+        raise ValueError(f"--live-port must be in [1, 65535], got {args.live_port}")
+    from car_bag.live_node import port_problem
+
+    problem = port_problem(args.live_host, args.live_port)
+    if problem:
+        raise ValueError(f"--live: {problem} (choose another with --live-port)")
 
 
 def _read_metrics(out_dir: Path) -> dict | None:
