@@ -249,10 +249,10 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         with ProcessGroup(env, log_dir=log_dir, placement=placement) as procs:
             procs.start_node("recorder", _p("use_sim_time", True) + _p("output", str(bag_dir))
                              + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
-            if getattr(args, "live", False):
-                _start_live(procs, args, quiet)
             procs.start_node("planner", planner_args(scenario))
             procs.start_node("controller", controller_args(scenario, mode))
+            if getattr(args, "live", False):
+                _start_live(procs, args, quiet)
             # Still listening (our three nodes publish neither odom nor /clock) before our simulator.
             intruder = None if check_s <= 0 else other_simulator(
                 node, max(0.0, check_s - (time.monotonic() - check_started)), names=("simulator",),
@@ -291,11 +291,12 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                 failure = {"node": "simulator", **describe_exit(sim.returncode)}
             wall = time.monotonic() - started
             recorder_running = _running(procs, "recorder")
-            for name in ("simulator", "controller", "planner", *(["live"] if getattr(args, "live", False) else []),
-                         "recorder"):
+            for name in ("simulator", "controller", "planner", "recorder"):
                 code = procs.stop(name, timeout=10.0)
                 if name == "recorder" and code not in (0, None, -2) and failure is None:
                     failure = {"node": "recorder", **describe_exit(code), "at_stop": recorder_running}
+            if getattr(args, "live", False):
+                procs.stop("live", timeout=5.0)  # the viewer's server goes with the run
     finally:
         executor.shutdown()
         node.destroy_node()
