@@ -68,7 +68,7 @@ PARAMETERS = [
          nonempty=True, optional=True),
     Spec("discovery_period", 0.5, "Look for new topics this often.", "s", minimum=0.0, exclusive_minimum=True),
     Spec("time_period", 0.02, "Broadcast the sim time at most this often, in sim time.", "s", minimum=0.0),
-    Spec("qos_depth", 100, "History depth of each subscription.", "messages", minimum=1),
+    Spec("qos_depth", 1000, "History depth of each subscription.", "messages", minimum=1),
 ]
 
 
