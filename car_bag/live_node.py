@@ -47,6 +47,9 @@ from car_common.ros.startup import create_node
 DEFAULT_PORT = 8765
 #: at most this many further messages are taken from a subscription in one callback
 DRAIN_LIMIT = 500
+#: messages queued per client before the oldest is dropped (the SDK's default, 1024, is 0.25 s of a
+#: run's 4000 msg/s: a viewer that stalls briefly would lose its low-rate topics' messages)
+BACKLOG = 10_000
 #: topics whose stamp is the sim time, in order of preference
 TIME_TOPICS = (contract.CLOCK, "/" + contract.ODOM)
 
@@ -138,7 +141,8 @@ class LiveNode(Node):
         self.forwarded = 0
         self.server = foxglove.start_server(
             name="car_like_robot", host=p["host"], port=p["port"], capabilities=[Capability.Time],
-            server_listener=_Listener(self.requests), context=self.fg_context)
+            server_listener=_Listener(self.requests), context=self.fg_context,
+            message_backlog_size=BACKLOG)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(p["discovery_period"], self.discover, clock=steady)
         self._request_timer = self.create_timer(0.02, self.apply_requests, clock=steady)

@@ -112,8 +112,14 @@ def connect(port: int, proc: subprocess.Popen, timeout: float = 90.0) -> Foxglov
             time.sleep(0.1)
 
 
+#: what a viewer of the layout subscribes to (not /clock, /joint_states at 1 kHz: a slow client loses
+#: the oldest messages of its queue, which could be all of a 20 Hz topic's)
+VIEWED = {"/odom", "/markers", "/base_transform", "/driven_path", "/reference_trajectory", "/reference_path",
+          "/goal_pose", "/drive_cmd"}
+
+
 def watch(client: FoxgloveClient, proc: subprocess.Popen) -> dict:
-    """Subscribe to every advertised channel; collect messages until the server closes."""
+    """Subscribe to the viewed channels; collect messages until the server closes."""
     channels, subscriptions, got, times = {}, {}, {}, []
     next_id = 1
     try:
@@ -131,10 +137,13 @@ def watch(client: FoxgloveClient, proc: subprocess.Popen) -> dict:
                 new = []
                 for ch in msg["channels"]:
                     channels[ch["topic"]] = ch
+                    if ch["topic"] not in VIEWED:
+                        continue
                     subscriptions[next_id] = ch["topic"]
                     new.append({"id": next_id, "channelId": ch["id"]})
                     next_id += 1
-                client.send_json({"op": "subscribe", "subscriptions": new})
+                if new:
+                    client.send_json({"op": "subscribe", "subscriptions": new})
             elif data[0] == 1:
                 sub_id, log_time = struct.unpack_from("<IQ", data, 1)
                 got.setdefault(subscriptions[sub_id], []).append((log_time, data[13:]))
@@ -213,6 +222,11 @@ def test_a_client_connected_during_the_run_gets_odom(mode, tmp_path, ros_env):
     for topic, ch in seen["channels"].items():
         if ch["schemaName"] == "visualization_msgs/msg/MarkerArray":
             assert seen["messages"].get(topic), f"no message on {topic}"
+            from rclpy.serialization import deserialize_message
+            from visualization_msgs.msg import MarkerArray
+
+            markers = deserialize_message(seen["messages"][topic][-1][1], MarkerArray)
+            assert markers.markers and all(m.header.frame_id == "odom" for m in markers.markers)
     # Everything stopped with the run: no process left, the port free again.
     time.sleep(0.5)
     assert processes_with_marker(marker) == []
