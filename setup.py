@@ -31,6 +31,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "live = car_bag.live_node:main",
             "simulator = car_sim.nodes.simulator_node:main",
             "planner = car_control.nodes.planner_node:main",
             "controller = car_control.nodes.controller_node:main",
