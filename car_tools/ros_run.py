@@ -180,6 +180,15 @@ def _wait_for_controller_reference(executor, last: dict, procs: ProcessGroup, de
     return None
 
 
+def _start_live(procs: ProcessGroup, args: argparse.Namespace, quiet: bool) -> None:
+    """``--live``: the Foxglove bridge (car_bag.live_node), stopped with the run like any node."""
+    host, port = args.live_host, args.live_port
+    procs.start("live", [sys.executable, "-m", "car_bag.live_node", "--ros-args", *_p("host", host), *_p("port", port)])
+    if not quiet:
+        print(f"[car run] live view on ws://{host}:{port} (Foxglove: Open connection > Foxglove WebSocket)",
+              file=sys.stderr, flush=True)
+
+
 def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None = None) -> dict[str, Any]:
     """Run ``scenario`` over ROS into ``out_dir``; returns the metrics.
 
@@ -242,6 +251,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                              + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
             procs.start_node("planner", planner_args(scenario))
             procs.start_node("controller", controller_args(scenario, mode))
+            if getattr(args, "live", False):
+                _start_live(procs, args, quiet)
             # Still listening (our three nodes publish neither odom nor /clock) before our simulator.
             intruder = None if check_s <= 0 else other_simulator(
                 node, max(0.0, check_s - (time.monotonic() - check_started)), names=("simulator",),
@@ -284,6 +295,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                 code = procs.stop(name, timeout=10.0)
                 if name == "recorder" and code not in (0, None, -2) and failure is None:
                     failure = {"node": "recorder", **describe_exit(code), "at_stop": recorder_running}
+            if getattr(args, "live", False):
+                procs.stop("live", timeout=5.0)  # the viewer's server goes with the run
     finally:
         executor.shutdown()
         node.destroy_node()
