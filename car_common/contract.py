@@ -23,6 +23,11 @@ REFERENCE_PATH = "reference_path"              #: nav_msgs/Path, geometric path
 GOAL_POSE = "goal_pose"                        #: geometry_msgs/PoseStamped, a posture to stabilize
 REFERENCE_SPEC = "reference_spec"              #: std_msgs/String, JSON: how to sample the trajectory
 
+# --- the visualizer's outputs (visualizer -> viewers, recorder), frame ODOM_FRAME -----------------
+MARKERS = "markers"                #: visualization_msgs/MarkerArray: car body, wheels, reference, goal
+BASE_TRANSFORM = "base_transform"  #: geometry_msgs/TransformStamped: ODOM_FRAME -> BASE_FRAME (no tf2 needed)
+DRIVEN_PATH = "driven_path"        #: nav_msgs/Path: the path driven so far, decimated
+
 # --- joint names -------------------------------------------------------------------------------
 DRIVE_JOINT = "drive"          #: drive_cmd: the driving velocity v1 (m/s)
 STEERING_JOINT = "steering"    #: drive_cmd and joint_states: steering angle phi (rad), rate v2 (rad/s)

@@ -12,7 +12,7 @@ from typing import Any, Mapping, Sequence
 from car_common import contract
 
 #: Node names of this package: one of them already on the domain means another run is there.
-OWN_NODES = ("simulator", "controller", "planner", "recorder")
+OWN_NODES = ("simulator", "controller", "planner", "recorder", "visualizer")
 #: Topics only a running simulator (or a bag being played) publishes.
 SIMULATOR_TOPICS = (contract.ODOM, contract.CLOCK, contract.DRIVE_CMD)
 #: How long ``car run`` listens to the domain before it starts any node, s.

@@ -35,7 +35,10 @@ from car_tools.scenario import Scenario, controller_wheelbase
 #: table of kinds (what the planner publishes for each kind, car_control.nodes.reference_wire).
 RECORDED_TOPICS = [contract.ODOM, contract.JOINT_STATES, contract.DRIVE_CMD, contract.CLOCK, contract.DIAGNOSTICS,
                    *[topic for wire in REFERENCE_WIRE.values() for topic, _ in wire.publishes],
-                   contract.CMD_VEL, contract.INITIAL_POSE]
+                   contract.CMD_VEL, contract.INITIAL_POSE,
+                   contract.MARKERS, contract.BASE_TRANSFORM, contract.DRIVEN_PATH]
+#: The visualizer (markers, transform, driven path): off the loop, the simulator never waits for it.
+VISUALIZER_MODULE = "car_control.nodes.visualizer_node"
 
 
 def _p(name: str, value: Any) -> list[str]:
@@ -74,6 +77,11 @@ def simulator_args(s: Scenario, subscribers: int, mode: str) -> list[str]:
                  "steering_resolution"):
         args += _p(name, float(getattr(n, name)))
     return args
+
+
+def visualizer_args(s: Scenario) -> list[str]:
+    """The visualizer's parameters for ``s``: the car drawn with the vehicle's own wheelbase."""
+    return _p("wheelbase", s.vehicle.wheelbase)
 
 
 def planner_args(s: Scenario) -> list[str]:
@@ -204,6 +212,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
     env = ros_environment(domain)
     log_dir = out_dir / "logs"
     placement = plan_placement(getattr(args, "placement", None) or "auto", mode)
+    if "recorder" in placement:  # the visualizer only listens, as the recorder does: off the loop's CPU
+        placement["visualizer"] = placement["recorder"]
     # A light observer: first to see that no other simulator is on the domain, then for progress
     # output, the simulator's 1 Hz /diagnostics (not /clock, whose 1 kHz wake-ups would take CPU
     # from the loop).
@@ -240,6 +250,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         with ProcessGroup(env, log_dir=log_dir, placement=placement) as procs:
             procs.start_node("recorder", _p("use_sim_time", True) + _p("output", str(bag_dir))
                              + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
+            procs.start("visualizer", [sys.executable, "-m", VISUALIZER_MODULE, "--ros-args",
+                                       *visualizer_args(scenario)])
             procs.start_node("planner", planner_args(scenario))
             procs.start_node("controller", controller_args(scenario, mode))
             # Still listening (our three nodes publish neither odom nor /clock) before our simulator.
@@ -280,7 +292,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                 failure = {"node": "simulator", **describe_exit(sim.returncode)}
             wall = time.monotonic() - started
             recorder_running = _running(procs, "recorder")
-            for name in ("simulator", "controller", "planner", "recorder"):
+            for name in ("simulator", "controller", "planner", "visualizer", "recorder"):
                 code = procs.stop(name, timeout=10.0)
                 if name == "recorder" and code not in (0, None, -2) and failure is None:
                     failure = {"node": "recorder", **describe_exit(code), "at_stop": recorder_running}
