@@ -35,6 +35,7 @@ setup(
             "planner = car_control.nodes.planner_node:main",
             "controller = car_control.nodes.controller_node:main",
             "recorder = car_bag.recorder_node:main",
+            "visualizer = car_control.nodes.visualizer_node:main",
             "car = car_tools.cli:main",
         ],
     },
