@@ -37,8 +37,11 @@ RECORDED_TOPICS = [contract.ODOM, contract.JOINT_STATES, contract.DRIVE_CMD, con
                    *[topic for wire in REFERENCE_WIRE.values() for topic, _ in wire.publishes],
                    contract.CMD_VEL, contract.INITIAL_POSE,
                    contract.MARKERS, contract.BASE_TRANSFORM, contract.DRIVEN_PATH]
-#: The visualizer (markers, transform, driven path): off the loop, the simulator never waits for it.
+#: The visualizer (markers, transform, driven path): off the loop, no step waits for it.
 VISUALIZER_MODULE = "car_control.nodes.visualizer_node"
+#: ``wait_for_subscribers`` of the simulator: controller, recorder and visualizer on odom, joint_states
+#: and /clock (planner, recorder, controller), simulator, recorder and visualizer on drive_cmd.
+WAIT_FOR_SUBSCRIBERS = 3
 
 
 def _p(name: str, value: Any) -> list[str]:
@@ -266,7 +269,12 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                 # Realtime does not wait for anyone: start the clock only once the controller holds
                 # its reference, so the run is the scenario's and not a standstill before it.
                 failure = _wait_for_controller_reference(executor, last, procs, started + timeout, timeout)
-            sim = procs.start_node("simulator", simulator_args(scenario, 2, mode)) if failure is None else None
+            # The state topics' subscribers the simulator waits for before t = 0: the controller, the
+            # recorder (which subscribes only once the simulator's publishers exist) and the visualizer
+            # (it subscribes drive_cmd too, only to be counted beside the recorder there), so neither the
+            # bag nor the drawing misses the first states. The steps themselves wait for the controller only.
+            sim = procs.start_node("simulator", simulator_args(scenario, WAIT_FOR_SUBSCRIBERS, mode)) \
+                if failure is None else None
             next_print = next_graph_check = time.monotonic() + 1.0
             while sim is not None and sim.poll() is None:
                 executor.spin_once(timeout_sec=0.2)

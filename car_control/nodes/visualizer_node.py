@@ -16,10 +16,11 @@ frame each time a state's stamp reaches the next multiple of 1 / rate) publishes
 - ``driven_path`` (nav_msgs/Path): the path driven so far, a pose every ``path_spacing`` m (at most
   ``max_path_poses``, halved when full), each pose with its own header.
 
-It is off the control loop: the simulator never waits for it (it is not counted by
-``wait_for_subscribers`` beyond the recorder and the controller, it publishes nothing the loop
-reads), it wakes every ``BATCH_PERIOD`` s to take what has queued, and it never sends NaN
-(malformed or non-finite states and references are dropped and counted in its log).
+It is off the control loop: no step waits for it (it publishes nothing the loop reads; ``car run``
+only has the simulator wait at t = 0 until it, the recorder and the controller have subscribed,
+which is why it also subscribes ``drive_cmd``, best effort, only counting it), it wakes every
+``BATCH_PERIOD`` s to take what has queued, and it never sends NaN (malformed or non-finite states
+and references are dropped and counted in its log).
 
 Parameters (``--ros-args -p name:=value``; ``visualizer --help`` lists them with their defaults and
 valid ranges): ``rate``, ``wheelbase``, ``path_spacing``, ``max_path_poses``, ``reference_points``,
@@ -37,6 +38,7 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -70,6 +72,8 @@ from car_control.state_pairing import StatePairing
 BATCH_PERIOD = 0.01
 #: Depth of the visualizer's own publishers (reliable, volatile).
 OUTPUT_DEPTH = 10
+#: drive_cmd, subscribed only to be counted (see VisualizerNode.__init__).
+COUNTED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
 
 
 def parameter_table() -> list[Spec]:
@@ -115,6 +119,12 @@ class VisualizerNode(Node):
         self.hot = [self.create_subscription(Odometry, contract.ODOM, self.on_odom, STREAM_QOS, raw=True),
                     self.create_subscription(JointState, contract.JOINT_STATES, self.on_joint_states, STREAM_QOS,
                                              raw=True)]
+        # drive_cmd only to be counted: `car run` starts the simulator once odom, joint_states and
+        # drive_cmd each have wait_for_subscribers (3) subscribers, the recorder among them; without
+        # this one the visualizer could stand in for the recorder and the bag miss the first states.
+        # Best effort, depth 1: no step waits for it and nothing piles up.
+        self.create_subscription(JointState, contract.DRIVE_CMD, self.on_drive_cmd, COUNTED_QOS, raw=True)
+        self.commands_seen = 0
         self.create_subscription(String, contract.REFERENCE_SPEC, self.on_spec, LATCHED)
         self.create_subscription(MultiDOFJointTrajectory, contract.REFERENCE_TRAJECTORY, self.on_trajectory,
                                  LATCHED, raw=True)
@@ -147,6 +157,9 @@ class VisualizerNode(Node):
         pair = self.pairing.add_joint_states(joints.stamp_ns, joints)
         if pair is not None:
             self.on_state(*pair)
+
+    def on_drive_cmd(self, data: bytes) -> None:
+        self.commands_seen += 1
 
     def on_state(self, odom: Any, joints: Any) -> None:
         stamp = odom.stamp_ns
