@@ -1,12 +1,13 @@
 """``car run`` over ROS: every node a separate process, sim time, lockstep by default.
 
-Order: recorder, planner, controller, then the simulator, which waits (``wait_for_subscribers``)
-until the controller and the recorder listen to its state topics and the controller publishes
-``drive_cmd``; the controller holds its first answer until the latched reference has arrived.
-The run ends when the simulator exits at the scenario's duration; then the controller and planner
-are stopped and the recorder is stopped last (SIGINT), which closes the bag. The outputs of
-design.md, "Runs", are then written from the bag, so a ROS run's files describe what went over
-the wire. Ctrl-C stops every process (no orphans).
+Order: recorder, visualizer, planner, controller, then the simulator, which waits
+(``wait_for_subscribers``) until the controller, the recorder and the visualizer listen to its
+state topics and the controller publishes ``drive_cmd`` (no step waits for the visualizer); the
+controller holds its first answer until the latched reference has arrived. The run ends when the
+simulator exits at the scenario's duration; then the controller and planner are stopped, then the
+visualizer (it draws the last state) and the recorder last (SIGINT), which closes the bag. The
+outputs of design.md, "Runs", are then written from the bag, so a ROS run's files describe what
+went over the wire. Ctrl-C stops every process (no orphans).
 
 In lockstep the processes are placed (``--placement auto``, :mod:`car_tools.placement`): the
 loop's three on one CPU with ``SCHED_BATCH``, the recorder on the others. The numbers of a run
