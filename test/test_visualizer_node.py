@@ -91,13 +91,16 @@ def test_it_draws_the_car_reference_and_goal_at_its_sim_time_rate(processes, ros
     assert ros_client.spin_until(lambda: ready() or processes.check_alive(), START_TIMEOUT)
     ros_client.spin_for(1.0)   # the latched reference and goal reach it
     theta, phi = 0.1, 0.2
-    for k in range(0, 301):    # 0.3 s at 1 kHz, 1 m/s along the heading; one state is bad
-        x = math.nan if k == 150 else 0.001 * k * math.cos(theta)
-        m = Measurement(x, 0.001 * k * math.sin(theta), theta, phi, 1.0, 0.0, 0.0, 0.0)
-        odom_pub.publish(make_odom(k * 1_000_000, m))
-        joint_pub.publish(make_joint_states(k * 1_000_000, m, 1.0))
-        if k % 20 == 0:
-            ros_client.spin_for(0.005)
+    # 0.3 s at 1 kHz, 1 m/s along the heading; one state is bad. In blocks of 100 states, all the
+    # odometry first, then the joint states: a backlog taken one topic before the other still pairs.
+    for block in (range(0, 100), range(100, 200), range(200, 301)):
+        states = {k: Measurement(math.nan if k == 150 else 0.001 * k * math.cos(theta), 0.001 * k * math.sin(theta),
+                                 theta, phi, 1.0, 0.0, 0.0, 0.0) for k in block}
+        for k, m in states.items():
+            odom_pub.publish(make_odom(k * 1_000_000, m))
+        for k, m in states.items():
+            joint_pub.publish(make_joint_states(k * 1_000_000, m, 1.0))
+        ros_client.spin_for(0.05)
     assert ros_client.spin_until(lambda: all(len(got[t]) >= 4 for t in VIEW_TOPICS), 20.0), \
         {t: len(v) for t, v in got.items()}
     ros_client.spin_for(0.5)

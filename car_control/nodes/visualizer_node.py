@@ -105,7 +105,8 @@ class VisualizerNode(Node):
         self.path = DrivenPath(v["path_spacing"], v["max_path_poses"])
         self.reference_period_ns = int(round(v["reference_period"] * 1e9))
         self.dropped: Counter[str] = Counter()
-        self.pairing: StatePairing[Any, Any] = StatePairing(64, self.dropped)
+        # As deep as the state queues: a backlog of one topic may be taken before the other's.
+        self.pairing: StatePairing[Any, Any] = StatePairing(STREAM_QOS.depth, self.dropped)
         self.latest: tuple[int, tuple[float, float, float, float]] | None = None
         self.published = 0
         self.trajectory: Any = None                  # the reference trajectory (spec or table)
