@@ -1,12 +1,13 @@
 """``car run`` over ROS: every node a separate process, sim time, lockstep by default.
 
-Order: recorder, planner, controller, then the simulator, which waits (``wait_for_subscribers``)
-until the controller and the recorder listen to its state topics and the controller publishes
-``drive_cmd``; the controller holds its first answer until the latched reference has arrived.
-The run ends when the simulator exits at the scenario's duration; then the controller and planner
-are stopped and the recorder is stopped last (SIGINT), which closes the bag. The outputs of
-design.md, "Runs", are then written from the bag, so a ROS run's files describe what went over
-the wire. Ctrl-C stops every process (no orphans).
+Order: recorder, visualizer, planner, controller, then the simulator, which waits
+(``wait_for_subscribers``) until the controller, the recorder and the visualizer listen to its
+state topics and the controller publishes ``drive_cmd`` (no step waits for the visualizer); the
+controller holds its first answer until the latched reference has arrived. The run ends when the
+simulator exits at the scenario's duration; then the controller and planner are stopped, then the
+visualizer (it draws the last state) and the recorder last (SIGINT), which closes the bag. The
+outputs of design.md, "Runs", are then written from the bag, so a ROS run's files describe what
+went over the wire. Ctrl-C stops every process (no orphans).
 
 In lockstep the processes are placed (``--placement auto``, :mod:`car_tools.placement`): the
 loop's three on one CPU with ``SCHED_BATCH``, the recorder on the others. The numbers of a run
@@ -35,7 +36,13 @@ from car_tools.scenario import Scenario, controller_wheelbase
 #: table of kinds (what the planner publishes for each kind, car_control.nodes.reference_wire).
 RECORDED_TOPICS = [contract.ODOM, contract.JOINT_STATES, contract.DRIVE_CMD, contract.CLOCK, contract.DIAGNOSTICS,
                    *[topic for wire in REFERENCE_WIRE.values() for topic, _ in wire.publishes],
-                   contract.CMD_VEL, contract.INITIAL_POSE]
+                   contract.CMD_VEL, contract.INITIAL_POSE,
+                   contract.MARKERS, contract.BASE_TRANSFORM, contract.DRIVEN_PATH]
+#: The visualizer (markers, transform, driven path): off the loop, no step waits for it.
+VISUALIZER_MODULE = "car_control.nodes.visualizer_node"
+#: ``wait_for_subscribers`` of the simulator: controller, recorder and visualizer on odom, joint_states
+#: and /clock (planner, recorder, controller), simulator, recorder and visualizer on drive_cmd.
+WAIT_FOR_SUBSCRIBERS = 3
 
 
 def _p(name: str, value: Any) -> list[str]:
@@ -74,6 +81,11 @@ def simulator_args(s: Scenario, subscribers: int, mode: str) -> list[str]:
                  "steering_resolution"):
         args += _p(name, float(getattr(n, name)))
     return args
+
+
+def visualizer_args(s: Scenario) -> list[str]:
+    """The visualizer's parameters for ``s``: the car drawn with the vehicle's own wheelbase."""
+    return _p("wheelbase", s.vehicle.wheelbase)
 
 
 def planner_args(s: Scenario) -> list[str]:
@@ -213,6 +225,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
     env = ros_environment(domain)
     log_dir = out_dir / "logs"
     placement = plan_placement(getattr(args, "placement", None) or "auto", mode)
+    if "recorder" in placement:  # the visualizer only listens, as the recorder does: off the loop's CPU
+        placement["visualizer"] = placement["recorder"]
     # A light observer: first to see that no other simulator is on the domain, then for progress
     # output, the simulator's 1 Hz /diagnostics (not /clock, whose 1 kHz wake-ups would take CPU
     # from the loop).
@@ -249,6 +263,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         with ProcessGroup(env, log_dir=log_dir, placement=placement) as procs:
             procs.start_node("recorder", _p("use_sim_time", True) + _p("output", str(bag_dir))
                              + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
+            procs.start("visualizer", [sys.executable, "-m", VISUALIZER_MODULE, "--ros-args",
+                                       *visualizer_args(scenario)])
             procs.start_node("planner", planner_args(scenario))
             procs.start_node("controller", controller_args(scenario, mode))
             if getattr(args, "live", False):
@@ -265,7 +281,12 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                 # Realtime does not wait for anyone: start the clock only once the controller holds
                 # its reference, so the run is the scenario's and not a standstill before it.
                 failure = _wait_for_controller_reference(executor, last, procs, started + timeout, timeout)
-            sim = procs.start_node("simulator", simulator_args(scenario, 2, mode)) if failure is None else None
+            # The state topics' subscribers the simulator waits for before t = 0: the controller, the
+            # recorder (which subscribes only once the simulator's publishers exist) and the visualizer
+            # (it subscribes drive_cmd too, only to be counted beside the recorder there), so neither the
+            # bag nor the drawing misses the first states. The steps themselves wait for the controller only.
+            sim = procs.start_node("simulator", simulator_args(scenario, WAIT_FOR_SUBSCRIBERS, mode)) \
+                if failure is None else None
             next_print = next_graph_check = time.monotonic() + 1.0
             while sim is not None and sim.poll() is None:
                 executor.spin_once(timeout_sec=0.2)
@@ -291,7 +312,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
                 failure = {"node": "simulator", **describe_exit(sim.returncode)}
             wall = time.monotonic() - started
             recorder_running = _running(procs, "recorder")
-            for name in ("simulator", "controller", "planner", "recorder"):
+            for name in ("simulator", "controller", "planner", "visualizer", "recorder"):
                 code = procs.stop(name, timeout=10.0)
                 if name == "recorder" and code not in (0, None, -2) and failure is None:
                     failure = {"node": "recorder", **describe_exit(code), "at_stop": recorder_running}
