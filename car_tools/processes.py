@@ -22,6 +22,7 @@ NODE_MODULES = {
     "planner": "car_control.nodes.planner_node",
     "controller": "car_control.nodes.controller_node",
     "recorder": "car_bag.recorder_node",
+    "visualizer": "car_control.nodes.visualizer_node",
 }
 
 

@@ -39,7 +39,6 @@ RECORDED_TOPICS = [contract.ODOM, contract.JOINT_STATES, contract.DRIVE_CMD, con
                    contract.CMD_VEL, contract.INITIAL_POSE,
                    contract.MARKERS, contract.BASE_TRANSFORM, contract.DRIVEN_PATH]
 #: The visualizer (markers, transform, driven path): off the loop, no step waits for it.
-VISUALIZER_MODULE = "car_control.nodes.visualizer_node"
 #: ``wait_for_subscribers`` of the simulator: controller, recorder and visualizer on odom, joint_states
 #: and /clock (planner, recorder, controller), simulator, recorder and visualizer on drive_cmd.
 WAIT_FOR_SUBSCRIBERS = 3
@@ -263,8 +262,7 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         with ProcessGroup(env, log_dir=log_dir, placement=placement) as procs:
             procs.start_node("recorder", _p("use_sim_time", True) + _p("output", str(bag_dir))
                              + ["-p", "topics:=" + json.dumps(RECORDED_TOPICS)])
-            procs.start("visualizer", [sys.executable, "-m", VISUALIZER_MODULE, "--ros-args",
-                                       *visualizer_args(scenario)])
+            procs.start_node("visualizer", visualizer_args(scenario))
             procs.start_node("planner", planner_args(scenario))
             procs.start_node("controller", controller_args(scenario, mode))
             if getattr(args, "live", False):

@@ -1,9 +1,9 @@
-"""Start the car's four nodes as ``car run default`` does, on a machine with a full ROS 2 install.
+"""Start the car's nodes as ``car run default`` does, on a machine with a full ROS 2 install.
 
     ros2 launch car_like_robot car.launch.py [params_file:=FILE] [strategy_params_file:=FILE]
-        [use_sim_time:=true|false] [record:=true|false] [bag:=DIR]
+        [use_sim_time:=true|false] [record:=true|false] [visualizer:=true|false] [bag:=DIR]
 
-The simulator, planner, controller and recorder (the executables of setup.py) get the parameters
+The simulator, planner, controller, recorder and visualizer (the executables of setup.py) get the parameters
 ``car run default`` passes them, from the package's ``config/launch/default.yaml`` (one section per
 node) and ``config/launch/default_strategy.yaml`` (the controller's strategy and gains); both are
 generated from car run's own code and checked against it by test/test_launch_file.py.
@@ -15,6 +15,8 @@ generated from car run's own code and checked against it by test/test_launch_fil
   the reference kind the planner publishes (the default scenario's is a trajectory);
 - ``use_sim_time``: the planner, controller and recorder on the simulator's ``/clock``;
 - ``record``: start the recorder (the simulator then waits for it to listen before t = 0);
+- ``visualizer``: start the visualizer (markers, ``base_transform``, ``driven_path``; the simulator
+  then waits for it too);
 - ``bag``: the recorder's bag folder (empty: ``./rosbag2_<date>``).
 
 In lockstep the simulator waits (``wait_for_subscribers``) until the controller, and the recorder
@@ -44,9 +46,11 @@ def generate_launch_description() -> LaunchDescription:
     params_file = LaunchConfiguration("params_file")
     strategy_file = LaunchConfiguration("strategy_params_file")
     record = LaunchConfiguration("record")
+    visualizer_on = LaunchConfiguration("visualizer")
     use_sim_time = {"use_sim_time": ParameterValue(LaunchConfiguration("use_sim_time"), value_type=bool)}
-    # drive_cmd's subscribers, the simulator included, and odom's: the controller (+ the recorder).
-    subscribers = ParameterValue(PythonExpression(["2 if '", record, "'.lower() in ('true', '1') else 1"]),
+    # The state's listeners the simulator waits for: the controller (+ the recorder, + the visualizer).
+    subscribers = ParameterValue(PythonExpression(["1 + int('", record, "'.lower() in ('true', '1')) + int('",
+                                                   visualizer_on, "'.lower() in ('true', '1'))"]),
                                  value_type=int)
     arguments = [
         DeclareLaunchArgument("params_file", default_value=PathJoinSubstitution([config, "default.yaml"]),
@@ -60,6 +64,8 @@ def generate_launch_description() -> LaunchDescription:
                               description="planner, controller and recorder on the simulator's /clock"),
         DeclareLaunchArgument("record", default_value="true", choices=BOOLEAN,
                               description="record the run's topics into a bag"),
+        DeclareLaunchArgument("visualizer", default_value="true", choices=BOOLEAN,
+                              description="draw the car: markers, base_transform, driven_path"),
         DeclareLaunchArgument("bag", default_value="",
                               description="the bag folder, new or empty (default: ./rosbag2_<date>)"),
     ]
@@ -67,6 +73,8 @@ def generate_launch_description() -> LaunchDescription:
                     parameters=[params_file, {**use_sim_time,
                                               "output": ParameterValue(LaunchConfiguration("bag"), value_type=str)}],
                     condition=IfCondition(record))
+    visualizer = Node(package=PACKAGE, executable="visualizer", name="visualizer", output="screen",
+                      parameters=[params_file], condition=IfCondition(visualizer_on))
     planner = Node(package=PACKAGE, executable="planner", name="planner", output="screen",
                    parameters=[params_file, use_sim_time])
     controller = Node(package=PACKAGE, executable="controller", name="controller", output="screen",
@@ -74,4 +82,4 @@ def generate_launch_description() -> LaunchDescription:
     simulator = Node(package=PACKAGE, executable="simulator", name="simulator", output="screen",
                      parameters=[params_file, {"wait_for_subscribers": subscribers}],
                      on_exit=Shutdown(reason="the simulator reached the end of the run"))
-    return LaunchDescription([*arguments, recorder, planner, controller, simulator])
+    return LaunchDescription([*arguments, recorder, visualizer, planner, controller, simulator])

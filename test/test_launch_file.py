@@ -143,7 +143,8 @@ def test_shipped_parameter_files_are_the_generated_ones(car_run):
 
 def test_launch_arguments_have_defaults_and_descriptions():
     result = launch()
-    assert set(result.arguments) == {"params_file", "strategy_params_file", "use_sim_time", "record", "bag"}
+    assert set(result.arguments) == {"params_file", "strategy_params_file", "use_sim_time", "record", "visualizer",
+                                     "bag"}
     for name, argument in result.arguments.items():
         assert argument.description, name
         assert argument.default_value is not None, name
@@ -154,11 +155,14 @@ def test_launch_arguments_have_defaults_and_descriptions():
         launch({"record": "maybe"})
 
 
-def test_record_false_starts_no_recorder_and_the_simulator_waits_for_the_controller_only(car_run):
+def test_record_false_starts_no_recorder_and_the_simulator_waits_for_the_others_only(car_run):
     result = launch({"record": "false"})
-    assert sorted(result.nodes) == ["controller", "planner", "simulator"]
-    assert result.nodes["simulator"].params["wait_for_subscribers"] == 1
-    assert launch().nodes["simulator"].params["wait_for_subscribers"] == 2 == \
+    assert sorted(result.nodes) == ["controller", "planner", "simulator", "visualizer"]
+    assert result.nodes["simulator"].params["wait_for_subscribers"] == 2
+    bare = launch({"record": "false", "visualizer": "false"})
+    assert sorted(bare.nodes) == ["controller", "planner", "simulator"]
+    assert bare.nodes["simulator"].params["wait_for_subscribers"] == 1
+    assert launch().nodes["simulator"].params["wait_for_subscribers"] == 3 == \
         car_run["simulator"][0]["wait_for_subscribers"]
 
 

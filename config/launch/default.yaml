@@ -15,7 +15,7 @@ simulator:
     substeps: 4
     duration: 12.5
     wheel_radius: 0.3
-    wait_for_subscribers: 2
+    wait_for_subscribers: 3
     steering_angle_limit: 0.0
     steering_rate_limit: 0.0
     speed_limit: 0.0
@@ -58,4 +58,7 @@ controller:
 recorder:
   ros__parameters:
     use_sim_time: true
-    topics: ["odom", "joint_states", "drive_cmd", "/clock", "/diagnostics", "reference_spec", "reference_trajectory", "reference_path", "goal_pose", "cmd_vel", "initialpose"]
+    topics: ["odom", "joint_states", "drive_cmd", "/clock", "/diagnostics", "reference_spec", "reference_trajectory", "reference_path", "goal_pose", "cmd_vel", "initialpose", "markers", "base_transform", "driven_path"]
+visualizer:
+  ros__parameters:
+    wheelbase: 0.1
