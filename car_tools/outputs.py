@@ -12,7 +12,8 @@ import tempfile
 from pathlib import Path
 
 #: What a run writes into its folder (besides ``*.png``): folders and files.
-RUN_OUTPUTS = ("bag", "logs", "trajectory.csv", "metrics.json", "scenario.yaml", "diagnostics.csv")
+RUN_OUTPUTS = ("bag", "logs", "trajectory.csv", "metrics.json", "scenario.yaml", "diagnostics.csv",
+               "animation.mp4", "animation.gif")
 
 
 def run_outputs_in(out_dir: Path) -> list[Path]:
