@@ -51,6 +51,7 @@ from car_common.frames import wrap_angle
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path import PathSequence, SampledPath
 from car_control.reference.path_coordinates import PathTracker
+from car_control.strategies._batch_mpc import BatchMpc
 from car_control.strategies._mpc_qp import QpSolution, QpWeights, SteeringQp, rollout
 from car_control.strategies._steering import SERVO_GAIN, SERVO_GAIN_DOC, clip, steering_rate_to
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
@@ -195,6 +196,35 @@ class Mpc(Strategy):
                                osqp_status=last.status)
         guard = f"mpc_fallback_{self._fallback}" if self._fallback else ""
         return StrategyOutput(speed, v2, diagnostics, guard=guard)
+
+    # ------------------------------------------------------------------ the batch path
+    def _batch_row(self) -> "Mpc":
+        """A fresh scalar law with this one's wheelbase and gains (one run's solver and plan)."""
+        row = object.__new__(type(self))
+        row.wheelbase, row.gains = self.wheelbase, self.gains
+        row.reset()
+        return row
+
+    def batch_command(self, t: float, states: np.ndarray, references: Any
+                      ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """:meth:`command` for N runs at once: (v1, v2, guards), no diagnostics.
+
+        ``states`` is ``[N, 4]``, ``references`` one SampledPath or PathSequence per run. The path
+        tracker, orientation, replanning clock, plan lookup and servo are numpy over the runs; at a
+        replan instant each replanning run solves its own warm-started QP (eq. (4) discretised) on
+        the scalar's inputs (:mod:`car_control.strategies._batch_mpc`). Guards
+        ``mpc_fallback_previous_plan`` / ``mpc_fallback_feedforward`` as :meth:`command` reports them.
+        """
+        batch = getattr(self, "_batch", None)
+        if batch is None:
+            batch = self._batch = BatchMpc(self._batch_row, self.gains)
+        return batch.command(t, states, references)
+
+    def batch_reset(self, rows: np.ndarray) -> None:
+        """:meth:`reset` for the runs of boolean mask ``rows`` (tracker, orientation, plan, cold solver)."""
+        batch = getattr(self, "_batch", None)
+        if batch is not None:
+            batch.reset(rows)
 
 
 STRATEGY = Mpc
