@@ -166,3 +166,11 @@ def test_sweep_runs_batch_equal_the_scalar_runs():
             arrays, _g, _d, _s = simulate(sc)
         for key in STATE_KEYS:
             assert result.final[key][i] == pytest.approx(float(arrays[key][-1]), rel=0.0, abs=1e-9), (i, key)
+
+
+def test_step_a_plan_held_over_several_of_its_steps():
+    """replan_period 0.45 s > step 0.2 s: between solves the lookup walks plan[0], plan[1], plan[2]."""
+    rng = np.random.default_rng(9)
+    states = _random_states(rng, 20)
+    _fired, replans = _compare(_circle_path(), states, 50, _gains(replan_period=0.45))
+    assert replans == 20 * 2   # at 0 and 0.45 s
