@@ -16,11 +16,13 @@ diagnostics, is computed here only at the replan instants (the batch returns no 
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from car_common.frames import wrap_angle
+from car_control.reference.batch_path import BatchPath
 from car_control.reference.batch_path_sequence import BatchPathSequenceTracker
 from car_control.reference.path import PathSequence
 from car_control.strategies import _batch_steering
@@ -35,9 +37,11 @@ FALLBACKS = ("", "previous_plan", "feedforward")
 class BatchMpc:
     """Per-run state of N MPC runs on their references (one ``Mpc`` per run for the solves)."""
 
-    def __init__(self, make_row: Callable[[], Any], gains: Any):
+    def __init__(self, make_row: Callable[[], Any], gains: Any, wheelbase: float):
         self._make_row = make_row
         self.gains = gains
+        self._wheelbase = wheelbase
+        self._paths: dict[int, BatchPath] = {}
         self.tracker = BatchPathSequenceTracker()
         self._refs: object | None = None
 
@@ -70,16 +74,45 @@ class BatchMpc:
         self.orientation_key = np.where(rows, -1, self.orientation_key)
         self.fallback = np.where(rows, 0, self.fallback)
 
-    def _solve_row(self, r: int, t: float, state: np.ndarray, reference: Any, segment: int, s: float,
+    def _horizon(self, rows: np.ndarray, references: Sequence[Any], segment: np.ndarray, s: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """``Mpc._reference`` for the runs ``rows`` (indices): r_0 .. r_N [R, N+1, 3] and
+        delta_ref_0 .. delta_ref_{N-1} [R, N] along the horizon s_k = s_0 + path_speed k step,
+        r_k = (x(s_k), y(s_k), theta_t(s_k) (+ pi when o = -1)), delta_ref_k = sat(atan(o l c(s_k))),
+        the headings unwrapped along the horizon (one numpy evaluation per distinct path)."""
+        g, n = self.gains, self.gains.horizon
+        ks = np.array([g.path_speed * k * g.step for k in range(n + 1)])
+        sk = s[rows][:, None] + ks[None, :]
+        o = self.orientation[rows]
+        x, y, th, c = (np.empty(sk.shape) for _ in range(4))
+        paths: dict[int, tuple[Any, list[int]]] = {}
+        for i, r in enumerate(rows):
+            ref = references[r]
+            path = ref.segments[segment[r]] if isinstance(ref, PathSequence) else ref
+            paths.setdefault(id(path), (path, []))[1].append(i)
+        for path, members in paths.values():
+            bp = self._paths.get(id(path))
+            if bp is None or bp.path is not path:
+                bp = self._paths[id(path)] = BatchPath(path)
+            sel = np.asarray(members)
+            got = bp.evaluate(sk[sel].ravel(), 4)
+            for out, v in zip((x, y, th, c), got):
+                out[sel] = v.reshape(len(sel), n + 1)
+        flip = np.where(o > 0, 0.0, math.pi)
+        refs = np.empty((len(rows), n + 1, 3))
+        refs[:, :, 0], refs[:, :, 1] = x, y
+        refs[:, :, 2] = np.unwrap(th + flip[:, None], axis=1)
+        deltas = _batch_steering.clip(np.arctan(self._wheelbase * c * o[:, None]), g.max_steer)
+        return refs, deltas[:, :n]
+
+    def _solve_row(self, r: int, t: float, state: np.ndarray, refs: np.ndarray, ref_deltas: np.ndarray,
                    orientation: float, speed: float) -> None:
-        """The scalar ``command()``'s replan of run ``r``: its horizon reference, z0 and QP solve."""
+        """The scalar ``command()``'s replan of run ``r``: z0 on the heading branch of r_0, the QP solve."""
         law = self.rows[r]
         if self.dirty[r]:
             law.reset()
             self.dirty[r] = False
         law._orientation = orientation
-        path = reference.segments[segment] if isinstance(reference, PathSequence) else reference
-        refs, ref_deltas = law._reference(path, s)
         x, y, theta, phi = (float(v) for v in state)
         z0 = np.array([x, y, refs[0, 2] + wrap_angle(theta - refs[0, 2])])
         law._solve(t, z0, phi, refs, ref_deltas, speed)
@@ -105,10 +138,12 @@ class BatchMpc:
         with np.errstate(invalid="ignore"):
             replan = (~self.has_plan | (segment != self.plan_key) | (t < self.t_attempt - _EPS_T)
                       | (t - self.t_attempt >= g.replan_period - _EPS_T))
-        for r in np.flatnonzero(replan):   # the QP solves: one warm-started problem per run
-            self._solve_row(int(r), t, states[r], references[r], int(segment[r]), float(s[r]),
-                            float(self.orientation[r]), float(speed[r]))
         if replan.any():
+            rows = np.flatnonzero(replan)
+            refs, ref_deltas = self._horizon(rows, references, segment, s)
+            for i, r in enumerate(rows):   # the QP solves: one warm-started problem per run
+                self._solve_row(int(r), t, states[r], refs[i], ref_deltas[i], float(self.orientation[r]),
+                                float(speed[r]))
             self.has_plan |= replan
             self.plan_key = np.where(replan, segment, self.plan_key)
         j = np.floor((t - self.t_plan) / g.step + _EPS_T)

@@ -217,7 +217,7 @@ class Mpc(Strategy):
         """
         batch = getattr(self, "_batch", None)
         if batch is None:
-            batch = self._batch = BatchMpc(self._batch_row, self.gains)
+            batch = self._batch = BatchMpc(self._batch_row, self.gains, self.wheelbase)
         return batch.command(t, states, references)
 
     def batch_reset(self, rows: np.ndarray) -> None:
