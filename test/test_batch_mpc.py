@@ -174,3 +174,22 @@ def test_step_a_plan_held_over_several_of_its_steps():
     states = _random_states(rng, 20)
     _fired, replans = _compare(_circle_path(), states, 50, _gains(replan_period=0.45))
     assert replans == 20 * 2   # at 0 and 0.45 s
+
+
+def test_batch_qp_data_equals_the_scalar_data():
+    """_batch_mpc.batch_qp_data == SteeringQp._data linearised about the reference, entry by entry."""
+    from car_control.strategies._batch_mpc import _templates, batch_qp_data
+    rng = np.random.default_rng(2)
+    law = make_strategy("mpc", 1.0, _gains())
+    qp, n, m = law._qp, law.gains.horizon, 7
+    refs = np.cumsum(rng.normal(0.0, 0.3, (m, n + 1, 3)), axis=1)
+    ref_deltas = rng.uniform(-0.7, 0.7, (m, n))
+    z0 = refs[:, 0] + rng.normal(0.0, 0.1, (m, 3))
+    delta_prev, tau = rng.uniform(-1.0, 1.0, m), rng.uniform(-0.1, 0.3, m)
+    h = rng.choice([-1.0, 1.0], m) * qp.w.dt
+    got = batch_qp_data(qp, _templates(qp), z0, delta_prev, tau, refs, ref_deltas, h)
+    for i in range(m):
+        want = qp._data(z0[i], float(delta_prev[i]), float(tau[i]), refs[i], ref_deltas[i], refs[i, :n],
+                        ref_deltas[i].copy(), float(h[i]))
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(g[i], w)
