@@ -78,11 +78,14 @@ def test_batch_rows_equal_scalar_rows():
     assert got["bad"] == [], got["bad"]
 
 
-def test_plan_chunks_groups_batchable_runs_and_splits_scalar_ones():
-    """Runs of one batch group share chunks (up to max_chunk); a strategy without a batch law (MPC)
-    goes in chunks of SCALAR_CHUNK, so the workers share its slow scalar runs; costliest first."""
+def test_plan_chunks_groups_batchable_runs_and_splits_scalar_ones(monkeypatch):
+    """Runs of one batch group share chunks (up to max_chunk); a strategy without a batch law (here
+    MPC with its batch law taken away) goes in chunks of SCALAR_CHUNK, so the workers share its slow
+    scalar runs; costliest first."""
+    from car_control.strategies.mpc import Mpc
     from car_tools.sweep_rows import SCALAR_CHUNK
 
+    monkeypatch.delattr(Mpc, "batch_command")
     spec = copy.deepcopy(BATCH_SPEC)
     spec["tasks"][1]["strategies"].append({"name": "mpc", "scenario": "path_circle_mpc"})
     spec["seeds"]["count"] = 4                    # 3 conditions x 4 seeds = 12 runs per pair
