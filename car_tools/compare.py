@@ -41,8 +41,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from car_tools.metrics import steered_point_of, steered_xy
 from car_tools.report import METRICS_JSON, SCENARIO_YAML, TRAJECTORY_CSV
+from car_tools.steered_point import steered_point_of, steered_xy
 
 #: Default length of the final window the "after the transient" errors are taken over, s.
 DEFAULT_AFTER_S = 10.0

@@ -26,6 +26,7 @@ import numpy as np
 
 from car_common.frames import wrap_angle
 from car_control.reference.kinds import KIND_NAMES, ReferenceKind, reference_kind
+from car_tools.steered_point import steered_xy
 
 #: Cartesian error below which a tracking run counts as converged, m.
 CONVERGED_M = 0.01
@@ -223,30 +224,6 @@ def goal_metrics(arrays: Mapping[str, np.ndarray], goal: Sequence[float]) -> dic
         "last_time_moving": float(t[moving[-1]]) if moving.size else None,
         "inputs": input_summary(arrays),
     }
-
-
-# -- the steered point ----------------------------------------------------------------------------
-#: The points a strategy may steer onto its reference (:attr:`Strategy.steered_point`).
-STEERED_POINTS = ("rear_axle", "front_axle")
-
-
-def steered_xy(x: np.ndarray, y: np.ndarray, theta: np.ndarray, wheelbase: float, point: str
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """The steered point of each row: the rear axle (x, y), or the front axle
-    (x + l cos theta, y + l sin theta) (eq. (4)'s geometry, l the wheelbase, m)."""
-    if point == "front_axle":
-        return x + wheelbase * np.cos(theta), y + wheelbase * np.sin(theta)
-    if point == "rear_axle":
-        return np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    raise ValueError(f"steered point must be one of {', '.join(STEERED_POINTS)}, got {point!r}")
-
-
-def steered_point_of(strategy: str) -> str:
-    """``Strategy.steered_point`` of a registered strategy (ValueError for an unknown one)."""
-    from car_control.strategies import strategy_class
-
-    point = getattr(strategy_class(strategy), "steered_point", "rear_axle")
-    return point if point in STEERED_POINTS else "rear_axle"
 
 
 # -- path following ----------------------------------------------------------------------------

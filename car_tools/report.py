@@ -107,13 +107,14 @@ def analyse(arrays: Mapping[str, np.ndarray], scenario: Any, reference: Any
             ) -> tuple[dict[str, Any], dict[str, Any]]:
     """(metrics, figure inputs) of a run; ``scenario`` may be None (inputs only)."""
     from car_tools import metrics as M
+    from car_tools.steered_point import steered_point_of
 
     t = arrays["t"]
     if scenario is None:
         m = M.json_safe({"duration": float(t[-1] - t[0]), "rows": int(t.size), "kind": None,
                          "inputs": M.input_summary(arrays)})
         return m, {"kind": None}
-    point = M.steered_point_of(scenario.strategy.name)
+    point = steered_point_of(scenario.strategy.name)
     if reference_kind(scenario.reference.kind) is ReferenceKind.PATH:
         return _analyse_path(arrays, reference, scenario.vehicle.wheelbase, point)
     return M.analyse_run(arrays, scenario.reference.kind, reference, scenario.vehicle.wheelbase,
@@ -125,12 +126,13 @@ def _analyse_path(arrays: Mapping[str, np.ndarray], path: Any, wheelbase: float,
     """:func:`car_tools.metrics.analyse_run` of a path run, with one projection pass that also keeps
     the arc length ``s`` of each row (the figure inputs gain ``s``, for trajectory.csv)."""
     from car_tools import metrics as M
+    from car_tools.steered_point import steered_xy
     from car_tools.trajectory_columns import path_coordinates
 
     t = arrays["t"]
     common = {"duration": float(t[-1] - t[0]) if t.size else 0.0, "rows": int(t.size), "steered_point": point}
     if point != "rear_axle":
-        x, y = M.steered_xy(arrays["x"], arrays["y"], arrays["theta"], wheelbase, point)
+        x, y = steered_xy(arrays["x"], arrays["y"], arrays["theta"], wheelbase, point)
         arrays = {**arrays, "x": x, "y": y}
     coords = path_coordinates(arrays, path)
     err = {"d": coords["d"], "theta_p": coords["theta_p"]}

@@ -16,7 +16,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from car_tools.metrics import reference_states, steered_xy
+from car_tools.metrics import reference_states
+from car_tools.steered_point import steered_xy
 
 
 def run_errors(kind: str, references: Sequence[Any], arrays: Sequence[Mapping[str, np.ndarray]],

@@ -71,7 +71,7 @@ def _references(scenarios: Sequence[Any]) -> list[Any]:
 def _rows(chunk_runs: Sequence[Run], scenarios: Sequence[Any], arrays: Sequence[Mapping[str, np.ndarray]],
           guards: Sequence[Mapping[str, Any]], loop_s: Sequence[float]) -> list[dict[str, Any]]:
     """The result columns of finished runs (their errors computed together, :mod:`car_tools.sweep_metrics`)."""
-    from car_tools.compare import steered_point_of
+    from car_tools.steered_point import steered_point_of
     from car_tools.sweep_metrics import run_errors
 
     truth = [true_arrays(a) for a in arrays]

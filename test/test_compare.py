@@ -12,6 +12,7 @@ import yaml
 from car_tools import compare as C
 from car_tools.cli import main
 from car_tools.report import write_trajectory_csv
+from car_tools.steered_point import steered_xy
 
 CIRCLE = {"kind": "path", "curve": "circle", "params": {"radius": 3.0, "angular_velocity": 1.0 / 3.0}}
 
@@ -89,10 +90,10 @@ def test_front_axle_error_is_taken_at_the_front_axle():
 
 
 def test_steered_xy_front_axle_is_one_wheelbase_along_the_heading():
-    x, y = C.steered_xy(np.array([1.0]), np.array([2.0]), np.array([math.pi / 2]), 2.5, "front_axle")
+    x, y = steered_xy(np.array([1.0]), np.array([2.0]), np.array([math.pi / 2]), 2.5, "front_axle")
     assert x[0] == pytest.approx(1.0, abs=1e-12) and y[0] == pytest.approx(4.5)
     with pytest.raises(ValueError, match="steered point"):
-        C.steered_xy(x, y, x, 1.0, "nose")
+        steered_xy(x, y, x, 1.0, "nose")
 
 
 def test_goal_run_reports_decay_final_pose_and_closest_approach(tmp_path):

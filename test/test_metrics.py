@@ -9,6 +9,7 @@ import pytest
 
 from car_control.reference.types import Goal
 from car_tools import metrics as M
+from car_tools.steered_point import steered_xy
 
 
 class _Circle:
@@ -161,7 +162,7 @@ def test_a_path_is_measured_at_the_strategys_steered_point():
               "theta": angle, "phi": np.full(50, math.asin(wheelbase / radius)),
               "v1": np.ones(50), "v2": np.zeros(50)}
     # (x, y) + l (cos theta, sin theta) lies on the circle: check the construction first
-    fx, fy = M.steered_xy(arrays["x"], arrays["y"], arrays["theta"], wheelbase, "front_axle")
+    fx, fy = steered_xy(arrays["x"], arrays["y"], arrays["theta"], wheelbase, "front_axle")
     np.testing.assert_allclose(np.hypot(fx, fy - 3.0), radius, atol=1e-12)
     front, _ = M.analyse_run(arrays, "path", path, wheelbase, steered_point="front_axle")
     rear, _ = M.analyse_run(arrays, "path", path, wheelbase)

@@ -17,6 +17,7 @@ from car_tools.report import (
     write_trajectory_csv,
 )
 from car_tools.scenario import load_scenario, parse_scenario
+from car_tools.steered_point import steered_point_of, steered_xy
 from car_tools.trajectory_columns import KIND_COLUMNS, path_coordinates
 
 GOAL_SCENARIO = {"name": "park", "vehicle": {"wheelbase": 1.0}, "initial_state": [-1.0, 0.5, 0.2, 0.0],
@@ -111,7 +112,7 @@ def test_path_columns_and_metrics_match_the_metrics_module(tmp_path, name):
     a = _circle_arrays()
     a["theta"] = np.unwrap(a["theta"])
     metrics, plot = analyse(a, scenario, reference)
-    point = M.steered_point_of(scenario.strategy.name)
+    point = steered_point_of(scenario.strategy.name)
     want_m, want_plot = M.analyse_run(a, scenario.reference.kind, reference, scenario.vehicle.wheelbase,
                                       steered_point=point)
     assert json.dumps(metrics) == json.dumps(want_m)  # same numbers, same key order
@@ -122,7 +123,7 @@ def test_path_columns_and_metrics_match_the_metrics_module(tmp_path, name):
     assert _header(tmp_path / "trajectory.csv") == list(COLUMNS) + ["s", "d", "theta_p"]
     np.testing.assert_array_equal(b["d"], want_plot["err"]["d"])
     # the rear axle runs 0.5 m outside the circle (d < 0: right of the counter-clockwise tangent)
-    x, y = M.steered_xy(a["x"], a["y"], a["theta"], 1.0, point)
+    x, y = steered_xy(a["x"], a["y"], a["theta"], 1.0, point)
     np.testing.assert_allclose(-b["d"], np.hypot(x, y - 3.0) - 3.0, atol=1e-3)
     # s: arc length along the circle from its start (0, 0), 3 m per rad
     np.testing.assert_allclose(b["s"], 3.0 * np.arctan2(x, 3.0 - y), atol=1e-3)

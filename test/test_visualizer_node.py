@@ -21,7 +21,8 @@ from car_common.ros.qos import LATCHED, STREAM_QOS
 from car_common.types import Measurement
 from car_control.nodes.reference_wire import goal_to_msg, path_to_msg
 from car_control.reference.types import Goal
-from car_tools.ros_run import RECORDED_TOPICS, VISUALIZER_MODULE
+from car_tools.processes import NODE_MODULES
+from car_tools.ros_run import RECORDED_TOPICS
 
 pytestmark = pytest.mark.ros
 START_TIMEOUT = 30.0  # s: a loaded 2-core machine starts Python + rclpy slowly
@@ -66,14 +67,13 @@ def test_bad_parameters_are_refused_naming_the_parameter_and_its_range(ros_env):
     for arg, text in (("rate:=0.0", "parameter 'rate' must be in (0, 1e3] Hz"),
                       ("wheelbase:=-1.0", "parameter 'wheelbase'"),
                       ("max_path_poses:=1", "parameter 'max_path_poses'")):
-        run = subprocess.run([sys.executable, "-m", VISUALIZER_MODULE, "--ros-args", "-p", arg], env=ros_env,
+        run = subprocess.run([sys.executable, "-m", NODE_MODULES["visualizer"], "--ros-args", "-p", arg], env=ros_env,
                              capture_output=True, text=True, timeout=60)
         assert run.returncode == 2 and text in run.stderr, run.stderr
 
 
 def test_it_draws_the_car_reference_and_goal_at_its_sim_time_rate(processes, ros_client):
-    processes.start("visualizer", [sys.executable, "-m", VISUALIZER_MODULE, "--ros-args", "-p", "wheelbase:=0.5",
-                                   "-p", "rate:=10.0", "-p", "path_spacing:=0.02"])
+    processes.start_node("visualizer", ["-p", "wheelbase:=0.5", "-p", "rate:=10.0", "-p", "path_spacing:=0.02"])
     node = ros_client.node
     got: dict[str, list] = {topic: [] for topic in VIEW_TOPICS}
     for msg_type, topic in ((MarkerArray, contract.MARKERS), (TransformStamped, contract.BASE_TRANSFORM),
