@@ -75,6 +75,16 @@ def _teleop(processes, client, car: Car, keys: str, timeout: float = 60.0, stamp
 
 
 @pytest.mark.ros
+def test_these_are_the_readme_commands():
+    """The commands run below are the README's "Drive it by hand" ones, as a user copies them."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("### Drive it by hand"):]
+    section = section[:section.index("\n### ", 1)]
+    lines = [line.split("#")[0].strip() for line in section.splitlines()]
+    for cmd in (README_SIMULATOR, README_TELEOP, README_PLANNER, README_CONTROLLER):
+        assert cmd in lines, f"the README's 'Drive it by hand' has no line {cmd!r}"
+
+
 def test_teleop_drives_the_realtime_simulator(processes, ros_client):
     from geometry_msgs.msg import Twist
 
