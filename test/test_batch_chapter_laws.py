@@ -15,11 +15,7 @@ import contextlib
 import dataclasses
 import functools
 import io
-import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +23,11 @@ import pytest
 
 from car_control.reference.kinds import build_reference_from_spec
 from car_control.strategies import make_strategy
-from car_tools.batch_run import EXACT_NUMPY_ENV, run_batch
+from car_tools.batch_run import run_batch
 from car_tools.headless import simulate
 from car_tools.scenario import controller_wheelbase, load_scenario, parse_scenario
 from car_tools.sweep_spec import load_sweep
+from exact_numpy import run_exact
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ROOT / "config" / "sweeps" / "benchmark.yaml"
@@ -196,10 +193,7 @@ def test_sweep_runs_bitwise_with_exact_numpy_env():
         "picks = [('delay=0.1', 1), ('rate_limit=3', 3)]\n"
         "out = [final_differences(sweep_runs(t, s, picks, 2.0)) for t, s in RUN_CASES]\n"
         "print(json.dumps({'libm': numpy_matches_libm(), 'out': out}))\n")
-    env = dict(os.environ, **EXACT_NUMPY_ENV)
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    got = json.loads(proc.stdout.strip().splitlines()[-1])
+    got = run_exact(code, timeout=300)
     if not got["libm"]:
         pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
     for mode, worst, same in got["out"]:

@@ -5,11 +5,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-import json
 import math
-import os
-import subprocess
-import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -19,9 +15,10 @@ import pytest
 from car_common.bounds import Bounds
 from car_control.reference.kinds import build_reference_from_spec
 from car_control.strategies import make_strategy
-from car_tools.batch_run import EXACT_NUMPY_ENV, _state_ok, guarded_commands, run_batch
+from car_tools.batch_run import _state_ok, guarded_commands, run_batch
 from car_tools.headless import simulate
 from car_tools.scenario import load_scenario, parse_scenario
+from exact_numpy import run_exact
 
 ROOT = Path(__file__).resolve().parents[1]
 LAWS = ("pure_pursuit", "stanley", "lqr")
@@ -204,10 +201,7 @@ def test_sweep_runs_bitwise_with_exact_numpy_env():
         "    for i, run in enumerate(runs):\n"
         "        d = max([d] + [abs(r.final[k][i] - _scalar_final(run)[k]) for k in STATE_KEYS])\n"
         "print(json.dumps({'exact': numpy_matches_libm(), 'diff': d}))\n" % str(ROOT / "test"))
-    env = dict(os.environ, **EXACT_NUMPY_ENV)
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
-    got = json.loads(out.stdout.strip().splitlines()[-1])
+    got = run_exact(code, timeout=300)
     if not got["exact"]:
         pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
     assert got["diff"] == 0.0

@@ -9,11 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
-import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +19,11 @@ from car_common.bounds import Bounds
 from car_control.reference.kinds import build_reference_from_spec
 from car_control.reference.path import PathSequence
 from car_control.strategies import make_strategy
-from car_tools.batch_run import EXACT_NUMPY_ENV, FINAL_KEYS, _state_ok, run_batch
+from car_tools.batch_run import FINAL_KEYS, _state_ok, run_batch
 from car_tools.headless import simulate
 from car_tools.scenario import load_scenario, parse_scenario
 from car_tools.sweep_spec import load_sweep
+from exact_numpy import run_exact
 
 ROOT = Path(__file__).resolve().parents[1]
 STATE_KEYS = ("x", "y", "theta", "phi")
@@ -220,11 +217,7 @@ def test_run_batch_bitwise_with_exact_numpy_env():
         "            diff = max(diff, abs(float(res.final[k][i]) - float(arrays[k][-1])))\n"
         "print(json.dumps({'exact': numpy_matches_libm(), 'diff': diff, 'modes': sorted(modes)}))\n"
     ) % str(ROOT / "test")
-    env = dict(os.environ, **EXACT_NUMPY_ENV)
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600,
-                         cwd=str(ROOT))
-    assert out.returncode == 0, out.stderr[-2000:]
-    got = json.loads(out.stdout.strip().splitlines()[-1])
+    got = run_exact(code, timeout=600, cwd=str(ROOT))
     assert got["modes"] == ["batch"]
     if not got["exact"]:
         pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")

@@ -4,11 +4,8 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-import json
 import math
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +18,7 @@ from car_sim.vehicle import ActuatorOptions, Vehicle, VehicleConfig, realistic
 from car_tools.batch_run import EXACT_NUMPY_ENV, FINAL_KEYS, guarded_commands, run_batch
 from car_tools.headless import simulate
 from car_tools.scenario import load_scenario
+from exact_numpy import run_exact
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -156,10 +154,7 @@ def test_chaotic_runs_bitwise_equal_with_exact_numpy_env():
         "r = run_batch(runs)\n"
         "d = max(abs(r.final[k][i] - _scalar_final(run)[k]) for i, run in enumerate(runs) for k in FINAL_KEYS)\n"
         "print(json.dumps({'exact': numpy_matches_libm(), 'diff': d}))\n" % str(ROOT / "test"))
-    env = dict(os.environ, **EXACT_NUMPY_ENV)
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
-    got = json.loads(out.stdout.strip().splitlines()[-1])
+    got = run_exact(code, timeout=300)
     if not got["exact"]:
         pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
     assert got["diff"] == 0.0
@@ -278,10 +273,7 @@ def test_recorded_guard_tokens_bitwise_with_exact_numpy_env():
         "diff, same, seen = _recorded_vs_simulate(runs)\n"
         "print(json.dumps({'exact': numpy_matches_libm(), 'diff': diff, 'same': same, 'seen': seen}))\n"
         % str(ROOT / "test"))
-    env = dict(os.environ, **EXACT_NUMPY_ENV)
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr[-2000:]
-    got = json.loads(out.stdout.strip().splitlines()[-1])
+    got = run_exact(code, timeout=300)
     if not got["exact"]:
         pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
     assert "chained_singularity" in got["seen"], got   # the runs exercise the law's guard tokens

@@ -6,12 +6,8 @@ import contextlib
 import dataclasses
 import functools
 import io
-import json
 import math
-import os
 import random
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -30,10 +26,11 @@ from car_sim.vehicle import (
     VehicleConfig,
     realistic,
 )
-from car_tools.batch_run import EXACT_NUMPY_ENV, FINAL_KEYS, run_batch
+from car_tools.batch_run import FINAL_KEYS, run_batch
 from car_tools.headless import simulate
 from car_tools.scenario import parse_scenario
 from car_tools.sweep_spec import load_sweep
+from exact_numpy import run_exact
 
 ROOT = Path(__file__).resolve().parents[1]
 A, N_ = ActuatorOptions, NoiseOptions
@@ -215,10 +212,7 @@ def test_sweep_lag_and_noise_runs_bitwise_with_exact_numpy_env():
         "state, read, guards = _drive(CASES['combined'], 3000, 0.01, seed=1)\n"
         "print(json.dumps({'exact': numpy_matches_libm(), 'n': len(runs), 'batch': mode == ['batch'] * len(runs),"
         " 'diff': worst, 'step': max(state, read), 'guards': guards}))\n" % str(ROOT / "test"))
-    env = dict(os.environ, **EXACT_NUMPY_ENV)
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr[-2000:]
-    got = json.loads(out.stdout.strip().splitlines()[-1])
+    got = run_exact(code, timeout=600)
     if not got["exact"]:
         pytest.skip("numpy's trigonometry differs from libm here even with EXACT_NUMPY_ENV")
     assert got["n"] == 72 and got["batch"] and got["guards"]

@@ -53,13 +53,9 @@ def test_batch_rows_equal_scalar_rows():
     """evaluate_chunk (the batch path) gives every run exactly the row the scalar loop gives it, as
     the sweep's workers run it (EXACT_NUMPY_ENV: numpy's trigonometry = libm's; these short runs
     sit on the chained singularity's guard, where the last bit matters)."""
-    import json
-    import os
-    import subprocess
-    import sys
     from pathlib import Path
 
-    from car_tools.batch_run import EXACT_NUMPY_ENV
+    from exact_numpy import run_exact
 
     here = Path(__file__).resolve().parent
     code = ("import sys, json\n"
@@ -67,10 +63,7 @@ def test_batch_rows_equal_scalar_rows():
             "from test_sweep_rows import BATCH_SPEC, batch_vs_scalar_rows\n"
             "from car_tools.batch_run import numpy_matches_libm\n"
             "print(json.dumps({'exact': numpy_matches_libm(), **batch_vs_scalar_rows(BATCH_SPEC)}, default=str))\n")
-    out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, **EXACT_NUMPY_ENV),
-                         capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr[-2000:]
-    got = json.loads(out.stdout.strip().splitlines()[-1])
+    got = run_exact(code)
     assert got["chunks"] == [4, 4, 5, 5] and got["tasks_per_chunk"] == [1, 1, 1, 1]   # 2 groups of 9 runs
     assert got["runs"] == 18 and got["runners"] == [["batch", "scalar"]]
     if not got["exact"]:

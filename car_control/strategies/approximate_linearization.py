@@ -28,6 +28,7 @@ import numpy as np
 from car_control.chained import STEERING_MARGIN, chained_inputs_to_car, guarded_chained_state
 from car_control.reference.flat_output import car_reference, chained_reference, tracking_errors
 from car_control.reference.kinds import ReferenceKind
+from car_control.strategies._batch_chained import distinct_references
 from car_control.strategies.base import State, Strategy, StrategyOutput, choice, gain
 
 
@@ -111,18 +112,7 @@ class ApproximateLinearization(Strategy):
         """
         g = self.gains
         wheelbase = self.wheelbase
-        cached = getattr(self, "_batch_refs", None)
-        if cached is None or cached[0] is not references:
-            unique: dict[int, int] = {}
-            objects: list[Any] = []
-            index = np.empty(len(references), dtype=np.int64)
-            for i, reference in enumerate(references):
-                j = unique.setdefault(id(reference), len(objects))
-                if j == len(objects):
-                    objects.append(reference)
-                index[i] = j
-            cached = self._batch_refs = (references, objects, index)
-        _, objects, index = cached
+        objects, index = distinct_references(self, references)
         rows = []
         ref_guards: list[str] = []
         for reference in objects:   # one sample per distinct reference
