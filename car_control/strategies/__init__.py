@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 from car_control.strategies.base import Strategy, StrategyOutput  # noqa: F401
 
@@ -47,6 +47,8 @@ def strategy_class(name: str) -> type[Strategy]:
     return cls
 
 
-def make_strategy(name: str, wheelbase: float, gains: Mapping[str, Any] | None = None) -> Strategy:
-    """A fresh strategy ``name`` for a car of ``wheelbase`` (m), gains validated."""
-    return strategy_class(name)(wheelbase, gains)
+def make_strategy(name: str, wheelbase: float, gains: Mapping[str, Any] | None = None,
+                  trailers: Sequence[float] = ()) -> Strategy:
+    """A fresh strategy ``name`` for a car of ``wheelbase`` (m) towing ``trailers`` (lengths d_i, m;
+    empty: no trailer), gains validated."""
+    return strategy_class(name)(wheelbase, gains, trailers)

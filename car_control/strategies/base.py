@@ -32,6 +32,9 @@ from car_control.reference.kinds import ReferenceKind
 from car_control.reference.types import Reference
 
 State = tuple[float, float, float, float]  # x (m), y (m), theta (rad), phi (rad)
+#: With N trailers: (x, y, theta, phi, theta_1, ..., theta_N), theta_i the absolute heading of trailer
+#: i (rad); see :mod:`car_common.trailer_geometry`.
+TrailerState = tuple[float, ...]
 
 
 def gain(default: float | Sequence[float], doc: str, *, minimum: float = -math.inf,
@@ -121,11 +124,23 @@ class Strategy(ABC):
     #: axle, the state's (x, y)) or "front_axle" (x + l cos(theta), y + l sin(theta)). Metrics and
     #: ``car compare`` measure the tracking error at this point.
     steered_point: ClassVar[str] = "rear_axle"
+    #: True for laws of a car towing trailers: they are given the state with the trailer headings,
+    #: ``(x, y, theta, phi, theta_1..theta_N)``, and need ``trailers`` (N >= 1). The car's own laws
+    #: get ``(x, y, theta, phi)`` also when the car tows trailers (which then just follow).
+    uses_trailers: ClassVar[bool] = False
 
-    def __init__(self, wheelbase: float, gains: Mapping[str, Any] | None = None):
+    def __init__(self, wheelbase: float, gains: Mapping[str, Any] | None = None,
+                 trailers: Sequence[float] = ()):
         if not (math.isfinite(wheelbase) and wheelbase > 0):
             raise ValueError(f"wheelbase must be > 0 m, got {wheelbase!r}")
         self.wheelbase = float(wheelbase)
+        lengths = tuple(float(d) for d in trailers)
+        if not all(math.isfinite(d) and d > 0 for d in lengths):
+            raise ValueError(f"trailers must be lengths > 0 m, got {list(trailers)!r}")
+        if self.uses_trailers and not lengths:
+            raise ValueError(f"strategy {self.name!r} controls a car towing trailers: give trailers (>= 1 length, m)")
+        #: d_1..d_N (m), hitch to axle; empty for the car alone
+        self.trailer_lengths = lengths
         self.gains = validate_gains(self.name, self.Gains, gains)
         self.reset()
 
@@ -142,19 +157,30 @@ class Strategy(ABC):
         """The command at sim time ``t`` (s) for measured ``state`` and ``reference`` (of the
         strategy's :attr:`reference_kind`: a trajectory, a path or a goal)."""
 
-    def safe_command(self, t: float, state: State, reference: Reference,
+    def safe_command(self, t: float, state: State | TrailerState, reference: Reference,
                      bounds: Bounds = DEFAULT_BOUNDS) -> StrategyOutput:
         """:meth:`command` behind the input guard: always finite and within ``bounds``.
+
+        ``state`` may carry the trailer headings after the car's four values; only a law with
+        :attr:`uses_trailers` is given them (the bounds apply to the car's four values; a non-finite
+        trailer heading is refused as ``non_finite``).
 
         A state beyond ``bounds`` is refused (no call of the law, a stop, ``refused`` set, the
         strategy reset); a non-finite command becomes a stop; a command beyond the speed or
         steering-rate bound is saturated (clipped), reported in ``saturated`` and ``guard``.
         """
-        problem = state_problem(bounds, *state)
+        problem = state_problem(bounds, *state[:4])
+        if not problem and not all(math.isfinite(v) for v in state[4:]):
+            problem = "non_finite"
         if problem:
             self.reset()
             return StrategyOutput(0.0, 0.0, {}, refused=problem)
-        out = self.command(t, state, reference)
+        if self.uses_trailers:
+            if len(state) != 4 + len(self.trailer_lengths):
+                raise ValueError(f"state of length {len(state)} for {len(self.trailer_lengths)} trailers")
+            out = self.command(t, tuple(state), reference)
+        else:
+            out = self.command(t, tuple(state[:4]) if len(state) != 4 else state, reference)
         v1, v2 = out.drive_velocity, out.steering_rate
         if not (math.isfinite(v1) and math.isfinite(v2)):
             diagnostics = {k: v for k, v in out.diagnostics.items()

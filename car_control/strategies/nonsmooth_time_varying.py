@@ -222,8 +222,8 @@ class NonsmoothTimeVarying(Strategy):
     _reference_kind = ReferenceKind.GOAL
     SAMPLE_TOLERANCE = 1e-9  # periods
 
-    def __init__(self, wheelbase: float, gains: Any = None):
-        super().__init__(wheelbase, gains)
+    def __init__(self, wheelbase: float, gains: Any = None, trailers: Sequence[float] = ()):
+        super().__init__(wheelbase, gains, trailers)
         self.law = BacksteppingLaw(4, self.gains.lambdas, self.gains.omega)
         self.period = 2.0 * math.pi / self.gains.omega
         self.beta = self.gains.omega / math.pi

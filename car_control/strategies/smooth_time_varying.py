@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -105,8 +105,8 @@ class SmoothTimeVarying(Strategy):
     name = "smooth_time_varying"
     Gains = SmoothTimeVaryingGains
 
-    def __init__(self, wheelbase: float, gains: Any = None):
-        super().__init__(wheelbase, gains)
+    def __init__(self, wheelbase: float, gains: Any = None, trailers: Sequence[float] = ()):
+        super().__init__(wheelbase, gains, trailers)
         if len(set(self.gains.beta)) != 3:
             raise ValueError(f"{self.name}.beta must be 3 distinct nonzero numbers, got {self.gains.beta!r}")
 
