@@ -32,6 +32,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as Clock_
 
 from car_bag import qos as qos_yaml
 from car_bag import schemas
@@ -146,6 +147,10 @@ class LiveNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(p["discovery_period"], self.discover, clock=steady)
         self._request_timer = self.create_timer(0.02, self.apply_requests, clock=steady)
+        # Listen to /clock from the start (depth 1, nothing done with it): ``car run --live`` makes the
+        # simulator wait for this subscription before t = 0 (its ``wait_for_nodes``), so the bridge
+        # has discovered the simulator before a short lockstep run is over.
+        self._presence = self.create_subscription(Clock_, contract.CLOCK, lambda _data: None, 1, raw=True)
         self.get_logger().info(f"serving on ws://{p['host']}:{self.server.port}")
         self.discover()
 

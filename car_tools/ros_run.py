@@ -283,8 +283,10 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
             # recorder (which subscribes only once the simulator's publishers exist) and the visualizer
             # (it subscribes drive_cmd too, only to be counted beside the recorder there), so neither the
             # bag nor the drawing misses the first states. The steps themselves wait for the controller only.
-            sim = procs.start_node("simulator", simulator_args(scenario, WAIT_FOR_SUBSCRIBERS, mode)) \
-                if failure is None else None
+            sim_args = simulator_args(scenario, WAIT_FOR_SUBSCRIBERS, mode)
+            if getattr(args, "live", False):
+                sim_args += ["-p", "wait_for_nodes:=[live]"]  # the bridge has found the simulator at t = 0
+            sim = procs.start_node("simulator", sim_args) if failure is None else None
             next_print = next_graph_check = time.monotonic() + 1.0
             while sim is not None and sim.poll() is None:
                 executor.spin_once(timeout_sec=0.2)

@@ -11,6 +11,7 @@ import base64
 import json
 import math
 import os
+import re
 import signal
 import socket
 import struct
@@ -118,9 +119,13 @@ VIEWED = {"/odom", "/markers", "/base_transform", "/driven_path", "/reference_tr
           "/goal_pose", "/drive_cmd"}
 
 
+UNKNOWN_CHANNEL = re.compile(r"Unknown channel ID: (\d+)")
+
+
 def watch(client: FoxgloveClient, proc: subprocess.Popen) -> dict:
     """Subscribe to the viewed channels; collect messages until the server closes."""
     channels, subscriptions, got, times = {}, {}, {}, []
+    sent: dict[int, int] = {}  # subscription id -> channel id
     next_id = 1
     try:
         while True:
@@ -132,6 +137,14 @@ def watch(client: FoxgloveClient, proc: subprocess.Popen) -> dict:
                 continue
             if kind == 1:
                 msg = json.loads(data)
+                unknown = UNKNOWN_CHANNEL.match(msg.get("message", "")) if msg["op"] == "status" else None
+                if unknown:
+                    # The SDK can answer a subscription sent right after the advertisement with
+                    # "Unknown channel ID" (seen under load): ask again, as a viewer would.
+                    channel_id = int(unknown.group(1))
+                    again = [{"id": i, "channelId": c} for i, c in sent.items() if c == channel_id]
+                    if again:
+                        client.send_json({"op": "subscribe", "subscriptions": again})
                 if msg["op"] != "advertise":
                     continue
                 new = []
@@ -140,6 +153,7 @@ def watch(client: FoxgloveClient, proc: subprocess.Popen) -> dict:
                     if ch["topic"] not in VIEWED:
                         continue
                     subscriptions[next_id] = ch["topic"]
+                    sent[next_id] = ch["id"]
                     new.append({"id": next_id, "channelId": ch["id"]})
                     next_id += 1
                 if new:

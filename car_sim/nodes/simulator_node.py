@@ -173,11 +173,18 @@ class SimulatorNode(Node):
 
     def subscribers_ready(self) -> bool:
         n = self.p["wait_for_subscribers"]
-        if n == 0:
+        if n == 0 and not self.p["wait_for_nodes"]:
             return True
         state_ok = all(pub.get_subscription_count() >= n for pub in (self.odom_pub, self.joint_pub, self.clock_pub))
         cmd_ok = self.drive_sub.get_publisher_count() >= 1 and self.count_subscribers(DRIVE_CMD) >= n
-        return state_ok and cmd_ok
+        return state_ok and cmd_ok and self.awaited_nodes_listen()
+
+    def awaited_nodes_listen(self) -> bool:
+        """Whether every node of ``wait_for_nodes`` subscribes to /clock."""
+        wanted = set(self.p["wait_for_nodes"] or [])
+        if not wanted:
+            return True
+        return wanted <= {info.node_name for info in self.get_subscriptions_info_by_topic(CLOCK)}
 
     def _after_command(self) -> None:
         if self.end_ns and self.core.time_ns >= self.end_ns:

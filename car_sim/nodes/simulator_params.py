@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 from car_common.bounds import bound_specs
-from car_common.parameters import FLOAT, Spec
+from car_common.parameters import FLOAT, STR_LIST, Spec
 from car_sim.models import MODELS
 from car_sim.stepper import LOCKSTEP, MODES
 from car_sim.vehicle import REALISTIC_ACTUATORS, REALISTIC_NOISE, ActuatorOptions, NoiseOptions, VehicleConfig
@@ -35,6 +35,9 @@ PARAMETERS = [
     Spec("wait_for_subscribers", 0, "Before t=0, wait until odom, joint_states and /clock have this many "
          "subscribers each, drive_cmd a publisher, and drive_cmd this many subscribers counting the simulator "
          "itself (so a recorder is listening to the commands too).", minimum=0),
+    Spec("wait_for_nodes", None, "Before t=0 also wait until each of these nodes subscribes to /clock (car run --live: "
+         "the live bridge, so it has found the simulator before a short lockstep run ends).", type=STR_LIST,
+         optional=True),
     Spec("wheel_radius", 0.3, "Rear wheel radius, for joint_states.", "m", minimum=0.0, exclusive_minimum=True),
     Spec("profile", "ideal", "Actuator and sensing profile: ideal (the chapter) or realistic (all on).",
          choices=("ideal", "realistic")),
