@@ -124,6 +124,16 @@ class Curve:
         """Sign of v_d1 in (21) at ``t``: +1 forward, -1 backward."""
         return self.direction
 
+    #: True for curves whose :meth:`derivatives_upto` gives exact derivatives of any order (the
+    #: trailer laws need order N + 3).
+    has_derivatives_upto: bool = False
+
+    def derivatives_upto(self, t: float, order: int) -> tuple[list[float], list[float]]:
+        """``([x, x', ..., x^(order)], [y, ..., y^(order)])`` at curve time ``t``, exact (SI units).
+        Curves without them refuse (ValueError)."""
+        raise ValueError(f"curve {self.name!r} gives no derivatives beyond third order "
+                         f"(curves that do: {', '.join(c.name for c in CURVES.values() if c.has_derivatives_upto)})")
+
     def sample(self, t: float) -> FlatOutputSample:
         return FlatOutputSample(*self.derivatives(t), direction=self.direction_at(t))
 
@@ -146,6 +156,14 @@ class Line(Curve):
     def derivatives(self, t: float) -> Derivatives:
         return (self._x0 + self._vx * t, self._y0 + self._vy * t, self._vx, self._vy, 0.0, 0.0, 0.0, 0.0)
 
+    has_derivatives_upto = True
+
+    def derivatives_upto(self, t: float, order: int) -> tuple[list[float], list[float]]:
+        zeros = [0.0] * max(order - 1, 0)
+        xs = [self._x0 + self._vx * t, self._vx, *zeros][:order + 1]
+        ys = [self._y0 + self._vy * t, self._vy, *zeros][:order + 1]
+        return xs, ys
+
 
 class Circle(Curve):
     """Circle of Sect. 3.1: x = x0 + R sin(wt), y = y0 + R(1 - cos(wt))."""
@@ -163,6 +181,19 @@ class Circle(Curve):
         rw, rw2, rw3 = r * w, r * w * w, r * w * w * w
         return (self._x0 + r * s, self._y0 + r * (1.0 - c), rw * c, rw * s, -rw2 * s, rw2 * c, -rw3 * c, -rw3 * s)
 
+    has_derivatives_upto = True
+
+    def derivatives_upto(self, t: float, order: int) -> tuple[list[float], list[float]]:
+        """``x^(k) = R w^k sin(w t + k pi/2)``, ``y^(k) = -R w^k cos(w t + k pi/2)`` (k >= 1)."""
+        r, w = self._r, self._w
+        xs = [self._x0 + r * math.sin(w * t)]
+        ys = [self._y0 + r * (1.0 - math.cos(w * t))]
+        for k in range(1, order + 1):
+            a = w * t + 0.5 * k * math.pi
+            xs.append(r * w ** k * math.sin(a))
+            ys.append(-r * w ** k * math.cos(a))
+        return xs, ys
+
 
 class Sinusoid(Curve):
     """Eq. (27): x = speed t, y = A sin(w t)."""
@@ -179,6 +210,15 @@ class Sinusoid(Curve):
         a, w = self._a, self._w
         s, c = math.sin(w * t), math.cos(w * t)
         return (self._v * t, a * s, self._v, a * w * c, 0.0, -a * w * w * s, 0.0, -a * w * w * w * c)
+
+    has_derivatives_upto = True
+
+    def derivatives_upto(self, t: float, order: int) -> tuple[list[float], list[float]]:
+        """``x^(k) = speed`` (k = 1), 0 (k > 1); ``y^(k) = A w^k sin(w t + k pi/2)``."""
+        a, w = self._a, self._w
+        xs = ([self._v * t, self._v] + [0.0] * order)[:order + 1]
+        ys = [a * w ** k * math.sin(w * t + 0.5 * k * math.pi) for k in range(order + 1)]
+        return xs, ys
 
 
 class Eight(Curve):
@@ -200,6 +240,17 @@ class Eight(Curve):
                 a * w * c1, 2.0 * h * w * c2,
                 -a * w * w * s1, -4.0 * h * w * w * s2,
                 -a * w * w * w * c1, -8.0 * h * w * w * w * c2)
+
+    has_derivatives_upto = True
+
+    def derivatives_upto(self, t: float, order: int) -> tuple[list[float], list[float]]:
+        """``x^(k) = a w^k sin(w t + k pi/2)``, ``y^(k) = (a/2) (2w)^k sin(2 w t + k pi/2)``."""
+        a, w = self._a, self._w
+        xs = [a * w ** k * math.sin(w * t + 0.5 * k * math.pi) for k in range(order + 1)]
+        ys = [0.5 * a * (2.0 * w) ** k * math.sin(2.0 * w * t + 0.5 * k * math.pi) for k in range(order + 1)]
+        xs[0] += self._x0
+        ys[0] += self._y0
+        return xs, ys
 
 
 class Cusp(Curve):

@@ -183,3 +183,11 @@ def atan2(y: Series, x: Series, near: float | None = None) -> Series:
     xs, ys = x.truncated(m - 1), y.truncated(m - 1)
     rate = (xs * y.derivative() - ys * x.derivative()) / (xs * xs + ys * ys)
     return rate.integral(a0)
+
+
+def atan(a: Series) -> Series:
+    """``atan(a) = atan(a_0) + int_0^t a' / (1 + a^2)``."""
+    if len(a) == 1:
+        return Series([math.atan(a.c[0])])
+    a_short = a.truncated(len(a) - 1)
+    return (a.derivative() / (a_short * a_short + 1.0)).integral(math.atan(a.c[0]))
