@@ -41,6 +41,10 @@ Curves (``make_curve(name, params, direction)``):
   (:mod:`car_control.reference.reeds_shepp`). Params ``start_*``, ``goal_*`` (m, rad; 0.0 but start_y 1.0: the
   1 m sideways parking move), ``turning_radius`` (> 0 m, 1.0), ``spacing`` (m, 0.01).
 
+Line, circle, sinusoid and eight also give exact derivatives of any order
+(:meth:`Curve.derivatives_upto`, ``has_derivatives_upto = True``): the laws of a car towing N trailers
+need the last axle's up to order N + 3 (:mod:`car_control.reference.derivatives`).
+
 ``direction="backward"`` drives the same flat output backwards: the derivatives are unchanged and
 the samples carry ``direction = -1`` (v = -sqrt(...) in (21)), so the reference heading is turned by
 pi and the reference steering angle changes sign.
