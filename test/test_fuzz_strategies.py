@@ -15,9 +15,12 @@ from hypothesis import strategies as st
 
 from car_common.bounds import DEFAULT_BOUNDS, Bounds, state_problem
 from car_control.reference.kinds import build_reference
-from car_control.strategies import BUILTIN_STRATEGIES, make_strategy
+from car_control.strategies import BUILTIN_STRATEGIES, make_strategy, strategy_class
 
 WHEELBASE = 0.5
+#: Laws of a car towing trailers (uses_trailers) get one trailer of this length (m) and states with
+#: its heading: the car's heading minus a hitch angle drawn with the state.
+TRAILERS = (0.3,)
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 #: One reference per kind, built as the headless runner builds them.
@@ -35,8 +38,18 @@ def reference(kind: str, index: int):
                            sample_period=0.01, duration=20.0)
 
 
+def law(name: str):
+    """A fresh strategy ``name`` (with :data:`TRAILERS` if it controls a car towing trailers)."""
+    return make_strategy(name, WHEELBASE, trailers=TRAILERS if strategy_class(name).uses_trailers else ())
+
+
+def full_state(name: str, state: tuple, hitch: float) -> tuple:
+    """``state`` with the trailer heading ``theta - hitch`` for a trailer law."""
+    return (*state, state[2] - hitch) if strategy_class(name).uses_trailers else state
+
+
 def kind_of(name: str) -> str:
-    kind = make_strategy(name, WHEELBASE).reference_kind
+    kind = law(name).reference_kind
     return getattr(kind, "value", kind)
 
 
@@ -49,7 +62,9 @@ any_phi = st.one_of(sane_phi, st.floats(allow_nan=True, allow_infinity=True), st
 angle = st.one_of(st.floats(-7.0, 7.0), st.floats(allow_nan=True, allow_infinity=True))
 sane_state = st.tuples(sane_xy, sane_xy, st.floats(-7.0, 7.0), sane_phi)
 any_state = st.tuples(any_xy, any_xy, angle, any_phi)
-steps = st.lists(st.tuples(st.floats(1e-4, 0.5), st.one_of(sane_state, sane_state, any_state)), min_size=1, max_size=25)
+hitch = st.one_of(st.floats(-1.4, 1.4), st.sampled_from([1.5707, -3.0]))
+steps = st.lists(st.tuples(st.floats(1e-4, 0.5), st.one_of(sane_state, sane_state, any_state), hitch),
+                 min_size=1, max_size=25)
 
 
 def within(out, bounds: Bounds) -> bool:
@@ -62,20 +77,21 @@ def within(out, bounds: Bounds) -> bool:
 @SETTINGS
 @given(t0=st.floats(0.0, 30.0), ref=st.integers(0, 1), run=steps)
 def test_every_command_is_finite_and_within_the_bounds(name, t0, ref, run):
-    law = make_strategy(name, WHEELBASE)
+    strategy = law(name)
     r = reference(kind_of(name), ref)
     t = t0
     refused_before = False
-    for dt, state in run:
+    for dt, state, beta in run:
         t += dt
-        out = law.safe_command(t, state, r)
+        state = full_state(name, state, beta)
+        out = strategy.safe_command(t, state, r)
         assert within(out, DEFAULT_BOUNDS), (name, t, state, out)
-        problem = state_problem(DEFAULT_BOUNDS, *state)
+        problem = state_problem(DEFAULT_BOUNDS, *state[:4])
         assert out.refused == problem
         if problem:
             assert (out.drive_velocity, out.steering_rate) == (0.0, 0.0)
         elif refused_before:
-            fresh = make_strategy(name, WHEELBASE).safe_command(t, state, r)
+            fresh = law(name).safe_command(t, state, r)
             assert (out.drive_velocity, out.steering_rate) == (fresh.drive_velocity, fresh.steering_rate), \
                 (name, t, state)
         refused_before = bool(problem)
@@ -83,9 +99,9 @@ def test_every_command_is_finite_and_within_the_bounds(name, t0, ref, run):
 
 @pytest.mark.parametrize("name", BUILTIN_STRATEGIES)
 @SETTINGS
-@given(t=st.floats(0.0, 30.0), state=sane_state, bounds=st.builds(
+@given(t=st.floats(0.0, 30.0), state=sane_state, beta=st.floats(-1.4, 1.4), bounds=st.builds(
     Bounds, max_speed=st.floats(0.01, 1e3), max_steering_rate=st.floats(0.01, 1e4),
     max_steering_angle=st.floats(1.41, 1.5707), workspace=st.floats(6.0, 1e7)))
-def test_tighter_bounds_are_respected_too(name, t, state, bounds):
-    out = make_strategy(name, WHEELBASE).safe_command(t, state, reference(kind_of(name), 0), bounds)
+def test_tighter_bounds_are_respected_too(name, t, state, beta, bounds):
+    out = law(name).safe_command(t, full_state(name, state, beta), reference(kind_of(name), 0), bounds)
     assert within(out, bounds) and out.refused == ""

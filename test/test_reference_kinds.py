@@ -69,8 +69,9 @@ def test_kinds_are_the_enum_wherever_they_are_named():
 @pytest.mark.parametrize("name", strategy_names())
 def test_every_strategy_takes_a_kind_of_the_table(name):
     cls = strategy_class(name)
-    assert isinstance(cls(1.0).reference_kind, ReferenceKind)
-    assert cls(1.0).reference_kind in REFERENCE_KINDS
+    law = cls(1.0, trailers=(0.5,) if cls.uses_trailers else ())
+    assert isinstance(law.reference_kind, ReferenceKind)
+    assert law.reference_kind in REFERENCE_KINDS
 
 
 @pytest.mark.parametrize("kind", list(ReferenceKind))

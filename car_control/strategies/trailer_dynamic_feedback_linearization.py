@@ -171,13 +171,18 @@ class TrailerDynamicFeedbackLinearization(Strategy):
             sign = (1.0 if xi[0] > 0 else -1.0) if xi[0] != 0.0 else (1.0 if direction >= 0 else -1.0)
             xi[0] = sign * g.xi1_threshold
             guards.append("xi1_reset")
-        point = chained_point(state, ell, lengths, self._frame())
-        z1, zn = self._map.output_derivatives(point.z, xi)                 # (48)
-        d1, dn = _rotate_into(self._alpha, xs, ys)                         # the reference in the frame
-        r1 = tracking_input(d1, z1, self._gains)                           # (43) generalised
-        r2 = tracking_input(dn, zn, self._gains)
-        u1, u2, self._rate = self._map.control(point.z, xi, r1, r2)        # (50)
-        v1, v2 = vehicle_inputs(point, u1, u2)
+        try:
+            point = chained_point(state, ell, lengths, self._frame())
+            z1, zn = self._map.output_derivatives(point.z, xi)                 # (48)
+            d1, dn = _rotate_into(self._alpha, xs, ys)                         # the reference in the frame
+            r1 = tracking_input(d1, z1, self._gains)                           # (43) generalised
+            r2 = tracking_input(dn, zn, self._gains)
+            u1, u2, self._rate = self._map.control(point.z, xi, r1, r2)        # (50)
+            v1, v2 = vehicle_inputs(point, u1, u2)
+        except (ChainedDomainError, OverflowError, ZeroDivisionError) as exc:   # too close to a singularity
+            self._rate = 0.0
+            diagnostics["chained_problem"] = str(exc)
+            return StrategyOutput(0.0, 0.0, diagnostics, guard=" ".join([*guards, "chained_domain"]))
         v1, v2, hitch = hitch_guard(state, ell, lengths, g.hitch_limit, v1, v2)
         if hitch:
             guards.append(hitch)
