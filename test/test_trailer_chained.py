@@ -6,6 +6,7 @@ import pytest
 
 from car_common.trailer_geometry import last_axle
 from car_control.chained import car_inputs_to_chained, chained_inputs_to_car, to_chained
+from car_control.series import Series
 from car_control.strategies._hitch import hitch_guard
 from car_control.trailer_chained import (
     ChainedDomainError,
@@ -114,6 +115,9 @@ def test_frames_are_what_they_say():
     assert cw.point(2.5, 0.0) == pytest.approx((0.0, 0.5))    # outside = left of clockwise travel
     assert cw.point(0.0, -2.0) == pytest.approx((math.pi, 0.0))
     assert cw.heading_at(2.0, 0.0) == pytest.approx(-math.pi / 2)
+    for frame in (g, ccw, cw):   # the series map's constant terms are the point map
+        z1, zn = frame.coordinates(Series([0.7, 0.1]), Series([-1.3, 0.2]))
+        assert (z1[0], zn[0]) == pytest.approx(frame.point(0.7, -1.3), abs=1e-14)
     near = CirclePathFrame(0.0, 0.0, 1.0, 1, angle_near=2 * math.pi)
     assert near.point(1.0, 0.0)[0] == pytest.approx(2 * math.pi)
     with pytest.raises(ValueError, match="radius"):
