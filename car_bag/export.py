@@ -3,6 +3,9 @@
 ``trajectory_from_bag`` rebuilds the chapter's state and inputs at each state time t_k from
 ``odom`` (x, y of the rear-axle midpoint; theta from the quaternion, unwrapped), ``joint_states``
 (steering angle phi) and ``drive_cmd`` (the inputs v1, v2 stamped with the state time they answer).
+A car towing N trailers publishes ``hitch_1..hitch_N`` on ``joint_states``: the trajectory then gains
+``theta_1..theta_N`` (unwrapped), decoded as the controller decodes them
+(:func:`car_common.trailer_geometry.trailer_headings_from_hitches` behind odom's heading).
 """
 from __future__ import annotations
 
@@ -15,7 +18,9 @@ import numpy as np
 
 from car_bag import reader
 from car_bag.flatten import flatten_message
+from car_common.contract import HITCH_JOINT_PREFIX
 from car_common.frames import quaternion_to_yaw
+from car_common.trailer_geometry import trailer_headings_from_hitches
 
 TRAJECTORY_COLUMNS = ("t", "x", "y", "theta", "phi", "v1", "v2")
 
@@ -64,6 +69,7 @@ def trajectory_from_bag(path: str | Path, namespace: str = "", gaps: dict[str, i
     wanted = [t for t in (odom_topic, joints_topic, cmd_topic) if t]
     odom_rows: list[tuple[int, float, float, float]] = []
     steering: dict[int, float] = {}
+    hitches: dict[int, dict[int, float]] = {}   # stamp -> {i: beta_i}
     commands: dict[int, tuple[float, float]] = {}
     for message, msg in reader.read_messages(path, wanted):
         if message.topic == odom_topic:
@@ -74,6 +80,11 @@ def trajectory_from_bag(path: str | Path, namespace: str = "", gaps: dict[str, i
             i = _index_of(msg.name, "steering", 0)
             if i < len(msg.position) and math.isfinite(msg.position[i]):
                 steering[_stamp_ns(msg.header)] = float(msg.position[i])
+            betas = {int(name[len(HITCH_JOINT_PREFIX):]): float(msg.position[j]) for j, name in enumerate(msg.name)
+                     if name.startswith(HITCH_JOINT_PREFIX) and name[len(HITCH_JOINT_PREFIX):].isdigit()
+                     and j < len(msg.position)}
+            if betas:
+                hitches[_stamp_ns(msg.header)] = betas
         elif message.topic == cmd_topic:
             i_drive = _index_of(msg.name, "drive", 0)
             i_steer = _index_of(msg.name, "steering", 1)
@@ -110,11 +121,29 @@ def trajectory_from_bag(path: str | Path, namespace: str = "", gaps: dict[str, i
         last = commands.get(int(s), last)
         v1[i], v2[i] = last
     out["v1"], out["v2"] = v1, v2
+    out.update(_trailer_headings(rows, stamps, hitches))
     if gaps is not None:
         gaps["states"] = n
         gaps["without_joint_states"] = int(sum(1 for s in stamps if int(s) not in steering))
         gaps["without_command"] = int(sum(1 for s in stamps if int(s) not in commands))
     return out
+
+
+def _trailer_headings(rows: list[tuple[int, float, float, float]], stamps: np.ndarray,
+                      hitches: dict[int, dict[int, float]]) -> dict[str, np.ndarray]:
+    """``theta_1..theta_N`` (unwrapped) of each state from its joint state's hitch angles; a state
+    whose joint state is missing holds the previous hitch angles (none before the first: aligned)."""
+    n = max((max(b) for b in hitches.values()), default=0)
+    if n == 0:
+        return {}
+    headings = np.zeros((len(rows), n))
+    last = (0.0,) * n
+    for k, (row, stamp) in enumerate(zip(rows, stamps)):
+        betas = hitches.get(int(stamp))
+        if betas is not None and all(i in betas for i in range(1, n + 1)):
+            last = tuple(betas[i] for i in range(1, n + 1))
+        headings[k] = trailer_headings_from_hitches(row[3], last)
+    return {f"theta_{i + 1}": np.unwrap(headings[:, i]) for i in range(n)}
 
 
 def write_trajectory_csv(trajectory: dict[str, np.ndarray], path: str | Path) -> Path:

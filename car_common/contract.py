@@ -32,6 +32,14 @@ DRIVEN_PATH = "driven_path"        #: nav_msgs/Path: the path driven so far, dec
 DRIVE_JOINT = "drive"          #: drive_cmd: the driving velocity v1 (m/s)
 STEERING_JOINT = "steering"    #: drive_cmd and joint_states: steering angle phi (rad), rate v2 (rad/s)
 REAR_WHEEL_JOINT = "rear_wheel"  #: joint_states: rear wheel angle (rad) and rate (rad/s)
+#: joint_states of a car towing N trailers: hitch_1..hitch_N, positions beta_i (rad), velocities beta_i' (rad/s)
+HITCH_JOINT_PREFIX = "hitch_"
+
+
+def hitch_joint_names(trailers: int) -> tuple[str, ...]:
+    """``("hitch_1", ..., "hitch_N")``: the joints of the hitch angles beta_i = theta_{i-1} - theta_i
+    (car_common.trailer_geometry) a simulator towing ``trailers`` trailers publishes on joint_states."""
+    return tuple(f"{HITCH_JOINT_PREFIX}{i}" for i in range(1, trailers + 1))
 
 # --- frames (REP 105) --------------------------------------------------------------------------
 ODOM_FRAME = "odom"

@@ -41,3 +41,5 @@ class Measurement:
     steering_rate: float    # phi' applied, rad/s
     yaw_rate: float         # theta', rad/s
     rear_wheel_angle: float  # rad
+    hitches: tuple[float, ...] = ()      # beta_i = theta_{i-1} - theta_i of towed trailers, rad (exact)
+    hitch_rates: tuple[float, ...] = ()  # beta_i', rad/s

@@ -16,11 +16,17 @@ from car_sim.actuators import backlash_follow, dead_zone, understeer_wheelbase
 from car_sim.integrate import integrate, rk4_step
 from car_sim.models import get_model
 from car_sim.sensing import quantise
+from car_sim.trailers import trailer_dynamics, trailer_rk4
 
 INF = math.inf
 #: The model's own singularity: tan(phi) is unbounded at phi = +-pi/2 (eq. 4). Even the ideal car
 #: keeps |phi| <= this, and reports when it had to (``Vehicle.guards``).
 PHYSICAL_STEERING_LIMIT = 0.5 * math.pi - 1e-3
+#: Most trailers a car may tow, and the longest trailer (hitch to axle), m.
+MAX_TRAILERS = 5
+MAX_TRAILER_LENGTH = 100.0
+#: Guard counted (``Vehicle.guards``) on every step that ends with some |beta_i| >= pi/2 (jackknife).
+JACKKNIFE = "jackknife"
 
 
 @dataclass(frozen=True)
@@ -66,9 +72,12 @@ class VehicleConfig:
     substeps: int = 4               # RK4 substeps per control period
     actuators: ActuatorOptions = field(default_factory=ActuatorOptions)
     noise: NoiseOptions = field(default_factory=NoiseOptions)
+    #: d_1..d_N (m): lengths of the towed on-axle trailers, hitch to axle (car_sim.trailers); () = none
+    trailers: tuple[float, ...] = ()
 
     def validate(self) -> None:
         """Raise ValueError naming the first invalid field and its valid range."""
+        trailers_problem(self.trailers, self.model)
         checks = [
             ("wheelbase", self.wheelbase, self.wheelbase > 0 and math.isfinite(self.wheelbase), "> 0 m"),
             ("wheel_radius", self.wheel_radius, self.wheel_radius > 0 and math.isfinite(self.wheel_radius), "> 0 m"),
@@ -127,6 +136,31 @@ def realistic(config: VehicleConfig) -> VehicleConfig:
     return replace(config, actuators=REALISTIC_ACTUATORS, noise=REALISTIC_NOISE)
 
 
+def trailers_problem(trailers, model: str = "rear_drive") -> None:
+    """Raise ValueError unless ``trailers`` is 0 to :data:`MAX_TRAILERS` lengths in (0, 100] m, towed
+    by the ``rear_drive`` model (the trailer model of car_sim.trailers is written for eq. (4))."""
+    lengths = list(trailers)
+    if len(lengths) > MAX_TRAILERS or not all(
+            isinstance(d, (int, float)) and not isinstance(d, bool) and 0 < d <= MAX_TRAILER_LENGTH for d in lengths):
+        raise ValueError(f"trailers must be 0 to {MAX_TRAILERS} lengths, each in (0, {MAX_TRAILER_LENGTH:g}] m, "
+                         f"got {lengths!r}")
+    if lengths and model != "rear_drive":
+        raise ValueError(f"trailers need model rear_drive (the N-trailer model extends eq. (4)), got model {model!r}")
+
+
+def full_state(state, trailers) -> tuple[float, ...]:
+    """``state`` (4 values, or 4 + N with the trailer headings) as the 4 + N state: with 4 values the
+    trailers start aligned with the car (theta_i = theta)."""
+    values = tuple(float(v) for v in state)
+    n = len(trailers)
+    if len(values) == 4 and n:
+        return values + (values[2],) * n
+    if len(values) != 4 + n:
+        raise ValueError(f"initial_state must be 4 values [x, y, theta, phi] or {4 + n} with the headings of the "
+                         f"{n} trailers [x, y, theta, phi, theta_1..theta_{n}], got {len(values)}")
+    return values
+
+
 def steering_for_yaw_rate(drive_velocity: float, yaw_rate: float, wheelbase: float) -> float | None:
     """The steering angle that gives ``yaw_rate`` (rad/s) at ``drive_velocity`` (m/s) under eq. (4),
     theta' = tan(phi)/l v1: phi = atan(l theta' / v1). None when the car (almost) stands still,
@@ -161,9 +195,12 @@ class Vehicle:
 
     def __init__(self, config: VehicleConfig, initial_state: State, bounds: Bounds = DEFAULT_BOUNDS):
         config.validate()
-        if len(initial_state) != 4 or not all(math.isfinite(v) for v in initial_state):
-            raise ValueError(f"initial_state must be 4 finite numbers [x, y, theta, phi], got {initial_state!r}")
-        problem = initial_state_problem(bounds, initial_state)
+        n = len(config.trailers)
+        if len(initial_state) not in (4, 4 + n) or not all(math.isfinite(v) for v in initial_state):
+            size = "4" if not n else f"4 or {4 + n}"
+            raise ValueError(f"initial_state must be {size} finite numbers [x, y, theta, phi"
+                             f"{', theta_1..theta_N' if n else ''}], got {initial_state!r}")
+        problem = initial_state_problem(bounds, initial_state[:4])
         if problem:
             raise ValueError(problem)
         self.config = config
@@ -173,10 +210,12 @@ class Vehicle:
                                 bounds.max_steering_angle)
         self._rate_limit = min(config.actuators.steering_rate_limit, bounds.max_steering_rate)
         self.guards: Counter[str] = Counter()  # singularity guards that acted, by name
+        self.trailers = tuple(float(d) for d in config.trailers)
         self.reset(initial_state)
 
     def reset(self, state: State) -> None:
-        self.state: State = tuple(float(v) for v in state)  # type: ignore[assignment]
+        """Put the car at ``state`` (4 values, or 4 + N: with 4 the trailers line up behind the car)."""
+        self.state: State = full_state(state, self.trailers)  # type: ignore[assignment]
         self.steering_setpoint = self.state[3]  # integrated steering command (lag model), rad
         self.actuator_angle = self.state[3]  # steering actuator angle (differs from phi by the backlash), rad
         self.rear_wheel_angle = 0.0
@@ -225,11 +264,11 @@ class Vehicle:
         lagged = act.steering_time_constant > 0
         if act.steering_backlash > 0:
             v2 = self._backlash_rate(command, v1, period)
-            q = integrate(self._f, self.state, v1, v2, wheelbase, period, self.config.substeps)
+            q = self._integrate(v1, v2, wheelbase, period)
         elif not lagged:
             v2 = self._steering_rate(command, self.state[3], period)
             v2 = self._respect_angle_limit(self.state[3], v2)
-            q = integrate(self._f, self.state, v1, v2, wheelbase, period, self.config.substeps)
+            q = self._integrate(v1, v2, wheelbase, period)
         else:
             # The lag couples phi' to phi: recompute the rate on every substep.
             h = period / self.config.substeps
@@ -239,7 +278,8 @@ class Vehicle:
                 sub = command if command.steering_angle is not None else DriveCommand(v1, target_rate)
                 v2 = self._steering_rate(sub, q[3], h)
                 v2 = self._respect_angle_limit(q[3], v2)
-                q = rk4_step(self._f, q, v1, v2, wheelbase, h)
+                q = (trailer_rk4(q, v1, v2, wheelbase, self.trailers, h, 1) if self.trailers
+                     else rk4_step(self._f, q, v1, v2, wheelbase, h))
             v2 = (q[3] - self.state[3]) / period
         lim = self._angle_limit
         if abs(q[3]) > lim:
@@ -247,7 +287,7 @@ class Vehicle:
                 self.guards["steering_singularity"] += 1
             elif lim == self.bounds.max_steering_angle:
                 self.guards[STEERING_ANGLE_BOUND] += 1
-            q = (q[0], q[1], q[2], math.copysign(lim, q[3]))
+            q = (q[0], q[1], q[2], math.copysign(lim, q[3]), *q[4:])
         if not all(math.isfinite(v) for v in q):
             # A finite command can still overflow (an absurd speed): never let it into the state.
             self.guards["non_finite_state"] += 1
@@ -265,7 +305,30 @@ class Vehicle:
         self.applied_steering_rate = v2
         self.rear_wheel_angle += v1 * period / self.config.wheel_radius
         self.state = q
+        if self.trailers and any(abs(b) >= 0.5 * math.pi for b in self.hitch_angles()):
+            self.guards[JACKKNIFE] += 1
         return q
+
+    def _integrate(self, v1: float, v2: float, wheelbase: float, period: float):
+        """The model over ``period`` with (v1, v2) held: eq. (4) (car_sim.integrate) for the car alone,
+        the car with its trailers in RK4 (car_sim.trailers) when it tows."""
+        if self.trailers:
+            return trailer_rk4(self.state, v1, v2, wheelbase, self.trailers, period, self.config.substeps)
+        return integrate(self._f, self.state, v1, v2, wheelbase, period, self.config.substeps)
+
+    def hitch_angles(self) -> tuple[float, ...]:
+        """beta_i = theta_{i-1} - theta_i (rad) of the true state, i = 1..N (car_common.trailer_geometry)."""
+        previous = self.state[2:3] + self.state[4:-1]
+        return tuple(a - b for a, b in zip(previous, self.state[4:]))
+
+    def hitch_rates(self) -> tuple[float, ...]:
+        """beta_i' (rad/s) under the applied inputs (the trailer model, car_sim.trailers)."""
+        act = self.config.actuators
+        v1, v2 = self.applied.drive_velocity, self.applied_steering_rate
+        wheelbase = understeer_wheelbase(self.config.wheelbase, v1, act.understeer_gradient)
+        rates = trailer_dynamics(self.state, v1, v2, wheelbase, self.trailers)
+        headings = rates[2:3] + rates[4:]
+        return tuple(a - b for a, b in zip(headings[:-1], headings[1:]))
 
     def _backlash_rate(self, command: DriveCommand, v1: float, period: float) -> float:
         """Move the actuator through the chain (rate limit, lag, angle limit) and return the wheel
@@ -293,8 +356,9 @@ class Vehicle:
 
     # -- sensing ----------------------------------------------------------------------------
     def measure(self) -> Measurement:
-        """The sensed state: quantise(true + bias + seeded Gaussian noise) for x, y, theta, phi."""
-        x, y, th, ph = self.state
+        """The sensed state: quantise(true + bias + seeded Gaussian noise) for x, y, theta, phi. The
+        hitch angles (and their rates) are measured exactly: no noise, bias or quantisation."""
+        x, y, th, ph = self.state[:4]
         n = self.config.noise
         if n.x_bias or n.y_bias or n.heading_bias or n.steering_bias:  # (never turns an exact -0.0 into 0.0)
             x, y, th, ph = x + n.x_bias, y + n.y_bias, th + n.heading_bias, ph + n.steering_bias
@@ -313,4 +377,7 @@ class Vehicle:
             yaw_rate = math.sin(self.state[3]) / wheelbase * v1
         else:
             yaw_rate = math.tan(self.state[3]) / wheelbase * v1
+        if self.trailers:
+            return Measurement(x, y, th, ph, v1, self.applied_steering_rate, yaw_rate, self.rear_wheel_angle,
+                               self.hitch_angles(), self.hitch_rates())
         return Measurement(x, y, th, ph, v1, self.applied_steering_rate, yaw_rate, self.rear_wheel_angle)

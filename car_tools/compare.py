@@ -5,7 +5,8 @@ Each run folder is one written by ``car run`` (headless or ROS, :mod:`car_tools.
 ``run.guards``) and ``diagnostics.csv`` are read when present.
 
 The error of a run is taken at the point its strategy steers (:attr:`Strategy.steered_point`): the
-rear axle ``(x, y)`` or the front axle ``(x + l cos theta, y + l sin theta)`` (eq. (4) geometry),
+rear axle ``(x, y)``, the front axle ``(x + l cos theta, y + l sin theta)`` (eq. (4) geometry) or
+the last trailer's axle (the reference then is that axle's, :func:`car_tools.steered_point.at_last_axle`),
 against the scenario's reference built as the runs build it
 (:func:`car_tools.report.build_run_reference`):
 
@@ -42,7 +43,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from car_tools.report import METRICS_JSON, SCENARIO_YAML, TRAJECTORY_CSV
-from car_tools.steered_point import steered_point_of, steered_xy
+from car_tools.steered_point import LAST_TRAILER_AXLE, at_last_axle, steered_point_of, steered_xy
 
 #: Default length of the final window the "after the transient" errors are taken over, s.
 DEFAULT_AFTER_S = 10.0
@@ -203,6 +204,8 @@ def compare_run(folder: Path, after: float = DEFAULT_AFTER_S, threshold: float =
     wheelbase = scenario.vehicle.wheelbase
     strategy = scenario.strategy.name
     point = steered_point_of(strategy)
+    if point == LAST_TRAILER_AXLE:   # the last trailer's axle: its pose replaces the car's in every error
+        arrays = at_last_axle(arrays, scenario.vehicle.trailers)
     kind = str(getattr(scenario.reference.kind, "value", scenario.reference.kind))
     reference = build_run_reference(scenario)
     error, extra = error_signal(arrays, kind, reference, wheelbase, point)

@@ -7,6 +7,12 @@ the controller's own :class:`car_control.command_policy.CommandPolicy` answers i
 ``k * period_ns``) with ``(v1, v2)`` from :meth:`Strategy.safe_command`, and the vehicle integrates that command,
 held, over the following control period (zero-order hold). Row k of the trajectory is
 ``(t_k, x, y, theta, phi, v1, v2)``: the measured state and the command it produced.
+
+A car towing N trailers (``vehicle.trailers``): the controller's state is
+``(x, y, theta, phi, theta_1..theta_N)`` with ``theta_i`` decoded from the exact hitch angles as
+the controller node decodes ``hitch_1..hitch_N`` of ``joint_states``
+(:func:`car_common.trailer_geometry.trailer_headings_from_hitches` from the heading through the
+quaternion), and the arrays gain ``theta_1..theta_N`` (unwrapped).
 """
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ import numpy as np
 
 from car_common.bounds import DEFAULT_BOUNDS
 from car_common.frames import through_quaternion
+from car_common.trailer_geometry import trailer_headings_from_hitches
 from car_common.types import DriveCommand
 from car_control.command_policy import CommandPolicy
 from car_control.reference.kinds import ReferenceKind, build_reference_from_spec
@@ -75,7 +82,9 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
     """
     wheelbase = controller_wheelbase(scenario)  # what the controller and planner believe (the car's by default)
     vehicle = Vehicle(scenario.vehicle, scenario.initial_state)
-    strategy = make_strategy(scenario.strategy.name, wheelbase, scenario.strategy.gains)
+    trailers = tuple(getattr(scenario.vehicle, "trailers", ()))
+    strategy = (make_strategy(scenario.strategy.name, wheelbase, scenario.strategy.gains, trailers=trailers)
+                if trailers else make_strategy(scenario.strategy.name, wheelbase, scenario.strategy.gains))
     if reference is None:
         reference = build_reference_from_spec(scenario.reference, wheelbase, scenario.control_period,
                                               scenario.duration)
@@ -94,6 +103,7 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
     phs = [0.0] * n
     v1s = [0.0] * n
     v2s = [0.0] * n
+    headings: list[tuple[float, ...]] = [()] * n if trailers else []
     policy = CommandPolicy(strategy, DEFAULT_BOUNDS, RUN_REFERENCE_TIMEOUT_S, log=_log_to_stderr)
     policy.on_reference(ReferenceKind(kind), reference)
     measure = vehicle.measure
@@ -114,7 +124,13 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
             true_states[k] = vehicle.state
         m = measure()
         theta = yaw(m.theta)
-        cmd = answer(stamp_ns, (m.x, m.y, theta, m.phi))
+        if trailers:
+            # as the controller node decodes joint_states' hitch_1..hitch_N (exact) behind odom's heading
+            trailer_headings = trailer_headings_from_hitches(theta, m.hitches)
+            headings[k] = trailer_headings
+            cmd = answer(stamp_ns, (m.x, m.y, theta, m.phi, *trailer_headings))
+        else:
+            cmd = answer(stamp_ns, (m.x, m.y, theta, m.phi))
         v1 = cmd.drive_velocity
         v2 = cmd.steering_rate
         ts[k] = t
@@ -134,11 +150,17 @@ def simulate(scenario: Any, reference: Any = None, progress: bool = False,
     loop_seconds = time.perf_counter() - start
     arrays = {"t": np.asarray(ts), "x": np.asarray(xs), "y": np.asarray(ys), "theta": np.unwrap(np.asarray(ths)),
               "phi": np.asarray(phs), "v1": np.asarray(v1s), "v2": np.asarray(v2s)}
+    if trailers:
+        h = np.asarray(headings, dtype=float).reshape(n, len(trailers))
+        arrays.update({f"theta_{i + 1}": np.unwrap(h[:, i]) for i in range(len(trailers))})
     if truth:
-        q = np.asarray(true_states, dtype=float).reshape(n, 4)
+        q = np.asarray(true_states, dtype=float).reshape(n, 4 + len(trailers))
         arrays.update(true_x=q[:, 0], true_y=q[:, 1], true_theta=np.unwrap(q[:, 2]), true_phi=q[:, 3])
     guards = {g: {"count": policy.guard_counts[g], "first_time": first * 1e-9}
               for g, first in policy.guard_first_ns.items()}
+    if trailers:   # the simulator's own guards (jackknife: some |beta_i| >= pi/2 after a step), counted
+        for g, count in sorted(vehicle.guards.items()):
+            guards.setdefault(f"vehicle_{g}", {"count": count, "first_time": None})
     return arrays, guards, dict(last), loop_seconds
 
 

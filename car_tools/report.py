@@ -87,7 +87,10 @@ def load_run_scenario(path: Path) -> Any:
 
 # -- the one writer -------------------------------------------------------------------------------
 def _finite_arrays(arrays: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    from car_tools.trajectory_columns import trailer_columns
+
     out = {c: np.asarray(arrays[c], dtype=float) for c in COLUMNS}
+    out.update({c: np.unwrap(np.asarray(v, dtype=float)) for c, v in trailer_columns(arrays).items()})
     n = {c: v.size for c, v in out.items()}
     if len(set(n.values())) != 1 or out["t"].size == 0:
         raise ValueError(f"trajectory arrays must be non-empty and of equal length, got {n}")
@@ -107,7 +110,8 @@ def analyse(arrays: Mapping[str, np.ndarray], scenario: Any, reference: Any
             ) -> tuple[dict[str, Any], dict[str, Any]]:
     """(metrics, figure inputs) of a run; ``scenario`` may be None (inputs only)."""
     from car_tools import metrics as M
-    from car_tools.steered_point import steered_point_of
+    from car_tools.steered_point import LAST_TRAILER_AXLE, at_last_axle, steered_point_of
+    from car_tools.trajectory_columns import trailer_metrics
 
     t = arrays["t"]
     if scenario is None:
@@ -115,10 +119,22 @@ def analyse(arrays: Mapping[str, np.ndarray], scenario: Any, reference: Any
                          "inputs": M.input_summary(arrays)})
         return m, {"kind": None}
     point = steered_point_of(scenario.strategy.name)
+    trailers = tuple(getattr(scenario.vehicle, "trailers", ()))
+    measured = arrays
+    if point == LAST_TRAILER_AXLE:   # every error at the last axle: its pose replaces the car's
+        measured = at_last_axle(arrays, trailers)
     if reference_kind(scenario.reference.kind) is ReferenceKind.PATH:
-        return _analyse_path(arrays, reference, scenario.vehicle.wheelbase, point)
-    return M.analyse_run(arrays, scenario.reference.kind, reference, scenario.vehicle.wheelbase,
-                         steered_point=point)
+        metrics, plot = _analyse_path(measured, reference, scenario.vehicle.wheelbase,
+                                      "rear_axle" if point == LAST_TRAILER_AXLE else point)
+    else:
+        metrics, plot = M.analyse_run(measured, scenario.reference.kind, reference, scenario.vehicle.wheelbase,
+                                      steered_point="rear_axle" if point == LAST_TRAILER_AXLE else point)
+    if point == LAST_TRAILER_AXLE:
+        metrics["steered_point"] = point
+    if trailers:
+        metrics["trailers"] = M.json_safe(trailer_metrics(arrays, trailers))
+        plot["trailers"] = trailers
+    return metrics, plot
 
 
 def _analyse_path(arrays: Mapping[str, np.ndarray], path: Any, wheelbase: float, point: str
@@ -160,8 +176,8 @@ def write_run_outputs(out_dir: Path, arrays: Mapping[str, Any], scenario: Any, r
     if extra:
         metrics["run"] = json_safe(dict(extra))
     if write_csv:
-        from car_tools.trajectory_columns import extra_columns
-        write_trajectory_csv(out_dir / TRAJECTORY_CSV, arrays, extra_columns(plot))
+        from car_tools.trajectory_columns import extra_columns, trailer_columns
+        write_trajectory_csv(out_dir / TRAJECTORY_CSV, arrays, {**trailer_columns(arrays), **extra_columns(plot)})
     if scenario is not None:
         write_scenario_yaml(out_dir / SCENARIO_YAML, scenario)
     files = []

@@ -5,7 +5,9 @@ A scenario is a YAML file in ``config/scenarios/``::
     name: fig05_approxlin_sinusoid
     description: Figs. 5-7, approximate linearisation tracking a sinusoid
     vehicle: {model: rear_drive, wheelbase: 1.0, substeps: 4, profile: ideal}  # or realistic
-    initial_state: [x, y, theta, phi]          # or initial_chained: [x1, x2, x3, x4]
+    # towing: vehicle: {model: rear_drive, wheelbase: 1.0, trailers: [d_1, ..., d_N]}  (0-5, m)
+    initial_state: [x, y, theta, phi]          # or initial_chained: [x1, x2, x3, x4] (no trailers)
+    # towing: [x, y, theta, phi] (trailers aligned) or [x, y, theta, phi, theta_1, ..., theta_N]
     duration: 10.0                              # s
     control_period: 0.001                       # s
     reference:
@@ -42,7 +44,7 @@ import yaml
 
 from car_control.chained import from_chained
 from car_control.reference.kinds import ReferenceKind
-from car_sim.vehicle import VehicleConfig, realistic
+from car_sim.vehicle import VehicleConfig, full_state, realistic
 from car_tools.scenario_check import _one_line, _short, apply_overrides, check_scenario_data, yaml_load
 from car_tools.scenario_schema import NAME_PATTERN, SCHEMA
 
@@ -109,7 +111,8 @@ class Scenario:
     name: str
     description: str
     vehicle: VehicleConfig
-    initial_state: tuple[float, float, float, float]
+    #: (x, y, theta, phi), and the trailer headings theta_1..theta_N (rad) when vehicle.trailers is set
+    initial_state: tuple[float, ...]
     duration: float
     control_period: float
     reference: ReferenceSpec
@@ -125,11 +128,16 @@ class Scenario:
     def control_period_ns(self) -> int:
         return int(round(self.control_period * 1e9))
 
+    @property
+    def trailers(self) -> tuple[float, ...]:
+        """d_1..d_N (m) of the towed trailers (``vehicle.trailers``); () for the car alone."""
+        return self.vehicle.trailers
+
 
 def _vehicle(v: Mapping[str, Any]) -> VehicleConfig:
     """The vehicle of a checked ``vehicle`` mapping: the profile, then each actuator / noise key."""
     config = VehicleConfig(wheelbase=v["wheelbase"], model=v["model"], wheel_radius=v["wheel_radius"],
-                           substeps=v["substeps"])
+                           substeps=v["substeps"], trailers=tuple(v.get("trailers", ())))
     if v["profile"] == "realistic":
         config = realistic(config)
     actuators = replace(config.actuators, **v["actuators"])
@@ -151,7 +159,7 @@ def parse_scenario(data: Any, default_name: str = "scenario") -> Scenario:
     if "initial_chained" in clean:
         initial = from_chained(*clean["initial_chained"], vehicle.wheelbase)
     else:
-        initial = clean["initial_state"]
+        initial = full_state(clean["initial_state"], vehicle.trailers)
     ref = clean["reference"]
     reference = ReferenceSpec(kind=ReferenceKind(ref["kind"]), curve=ref.get("curve", ""),
                               params=dict(ref.get("params", {})), start_time=ref.get("start_time", 0.0),
@@ -173,7 +181,7 @@ def _check_within_bounds(initial: Sequence[float], chained: bool, reference: Ref
     from car_control.reference.kinds import build_reference_from_spec
     from car_sim.vehicle import initial_state_problem
 
-    problem = initial_state_problem(DEFAULT_BOUNDS, initial)
+    problem = initial_state_problem(DEFAULT_BOUNDS, initial[:4])
     if problem:
         source = "initial_chained gives a start outside the bounds: " if chained else ""
         raise ValueError(f"scenario: {source}{_one_line(problem)}")

@@ -77,8 +77,9 @@ def _typed(dotted: str, key: Key, value: Any) -> Any:
                              f"got {_short(value)}{hint}")
         typed = value
     elif key.kind == "vector":
-        if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (list, tuple)) \
-                or len(value) != key.length:
+        if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (list, tuple)):
+            raise _fail(dotted, key.valid, value)
+        if (len(value) != key.length) if not key.max_length else not key.length <= len(value) <= key.max_length:
             raise _fail(dotted, key.valid, value)
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value):
             raise _fail(dotted, key.valid, value)
@@ -124,14 +125,33 @@ def check_scenario_data(data: Any) -> dict[str, Any]:
     if has_state == has_chained:
         raise ValueError("scenario: give exactly one of initial_state [x, y, theta, phi] or initial_chained "
                          f"[x1, x2, x3, x4], got {'both' if has_state else 'neither'}")
+    _check_trailers(clean)
     steps = int(round(clean["duration"] / clean["control_period"]))
     if not 1 <= steps <= MAX_STEPS:
         raise ValueError(f"scenario: duration / control_period must be 1 to {MAX_STEPS} steps, got "
                          f"{clean['duration']:g} s / {clean['control_period']:g} s = {steps} steps")
     _check_reference(clean["reference"], data["reference"])
     _check_strategy(clean["strategy"], clean["reference"]["kind"],
-                    clean["strategy"].get("wheelbase", clean["vehicle"]["wheelbase"]))
+                    clean["strategy"].get("wheelbase", clean["vehicle"]["wheelbase"]),
+                    tuple(clean["vehicle"].get("trailers", ())))
     return clean
+
+
+def _check_trailers(clean: dict[str, Any]) -> None:
+    """Rules of a car towing trailers: model rear_drive, a start of 4 or 4 + N values, no initial_chained."""
+    trailers = clean["vehicle"].get("trailers", ())
+    n = len(trailers)
+    if n and clean["vehicle"]["model"] != "rear_drive":
+        raise ValueError(f"scenario: vehicle.trailers need vehicle.model rear_drive (the N-trailer model extends "
+                         f"eq. (4)), got {clean['vehicle']['model']}")
+    if n and "initial_chained" in clean:
+        raise ValueError("scenario: initial_chained is the car's chained form (8) and cannot place trailers; "
+                         "give initial_state [x, y, theta, phi] or [x, y, theta, phi, theta_1..theta_N] with "
+                         "vehicle.trailers")
+    if "initial_state" in clean and len(clean["initial_state"]) not in (4, 4 + n):
+        sizes = "4 values [x, y, theta, phi]" + (f" or {4 + n} with the {n} trailer headings" if n else "")
+        raise ValueError(f"scenario: initial_state must be {sizes} (vehicle.trailers has {n}), got "
+                         f"{len(clean['initial_state'])} values")
 
 
 def _check_reference(ref: dict[str, Any], given_ref: Mapping[str, Any]) -> None:
@@ -164,22 +184,28 @@ _STRATEGY_OK: dict[str, None] = {}
 _STRATEGY_OK_MAX = 256
 
 
-def _check_strategy(strat: dict[str, Any], reference_kind: ReferenceKind, wheelbase: float) -> None:
+def _check_strategy(strat: dict[str, Any], reference_kind: ReferenceKind, wheelbase: float,
+                    trailers: tuple[float, ...] = ()) -> None:
     import json
 
-    key = json.dumps([strat["name"], strat["gains"], wheelbase, str(reference_kind)], sort_keys=True, default=repr)
+    key = json.dumps([strat["name"], strat["gains"], wheelbase, str(reference_kind), list(trailers)],
+                     sort_keys=True, default=repr)
     if key in _STRATEGY_OK:
         return
-    _check_strategy_once(strat, reference_kind, wheelbase)
+    _check_strategy_once(strat, reference_kind, wheelbase, trailers)
     if len(_STRATEGY_OK) >= _STRATEGY_OK_MAX:
         _STRATEGY_OK.clear()
     _STRATEGY_OK[key] = None
 
 
-def _check_strategy_once(strat: dict[str, Any], reference_kind: ReferenceKind, wheelbase: float) -> None:
-    from car_control.strategies import make_strategy
+def _check_strategy_once(strat: dict[str, Any], reference_kind: ReferenceKind, wheelbase: float,
+                         trailers: tuple[float, ...] = ()) -> None:
+    from car_control.strategies import make_strategy, strategy_class
+    if getattr(strategy_class(strat["name"]), "uses_trailers", False) and not trailers:
+        raise ValueError(f"scenario: strategy {strat['name']} controls a car towing trailers: give "
+                         "vehicle.trailers (1 to 5 lengths, m)")
     try:
-        strategy = make_strategy(strat["name"], wheelbase, strat["gains"])
+        strategy = make_strategy(strat["name"], wheelbase, strat["gains"], trailers=trailers)
     except (ValueError, TypeError, ArithmeticError) as exc:
         raise ValueError(f"scenario: strategy.gains: {_one_line(exc)}") from None
     kind = ReferenceKind(strategy.reference_kind)

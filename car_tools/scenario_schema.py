@@ -54,6 +54,7 @@ class Key:
     choices: Callable[[], Sequence[str]] = tuple
     length: int = 0
     allow_inf: bool = False
+    max_length: int = 0  # vector: when > 0, any length in [length, max_length]
 
 
 def _in(lo: float, hi: float, lo_open: bool = False) -> Callable[[float], bool]:
@@ -79,6 +80,10 @@ def _state_ok(q: tuple[float, ...]) -> bool:
     return abs(q[0]) <= _WORKSPACE_M and abs(q[1]) <= _WORKSPACE_M and abs(q[3]) <= _MAX_PHI_RAD
 
 
+def _trailers_ok(q: tuple[float, ...]) -> bool:
+    return all(0 < d <= 100 for d in q)
+
+
 def _chained_ok(q: tuple[float, ...]) -> bool:
     return abs(q[0]) <= _WORKSPACE_M and abs(q[3]) <= _WORKSPACE_M
 
@@ -101,6 +106,9 @@ SCHEMA: dict[str, Key] = {
                                 check=_in(0, 10, True)),
     "vehicle.substeps": Key("integer", "an integer in [1, 1000]", "RK4 substeps per control period", default=4,
                             check=_in(1, 1000)),
+    "vehicle.trailers": Key("vector", "a list of 0 to 5 lengths, each in (0, 100] m",
+                            "d_1..d_N: on-axle trailers towed (hitch to axle), model rear_drive only", default=(),
+                            length=0, max_length=5, check=_trailers_ok),
     "vehicle.profile": Key("choice", "ideal or realistic", "realistic: every actuator and noise option on",
                            default="ideal", choices=lambda: ("ideal", "realistic")),
     "vehicle.actuators": Key("mapping", "a mapping", "actuator non-idealities (override the profile)", default={}),
@@ -141,8 +149,10 @@ SCHEMA: dict[str, Key] = {
                                             check=_in(0, 0.5)),
     "vehicle.noise.steering_resolution": Key("number", "in [0, 0.5] rad", "quantisation step of measured phi",
                                              check=_in(0, 0.5)),
-    "initial_state": Key("vector", f"[x, y, theta, phi]: finite, |x|, |y| <= {_W} m, |phi| <= {_MAX_PHI_RAD:g} rad",
-                         "start (required, or initial_chained)", length=4, check=_state_ok),
+    "initial_state": Key("vector", f"[x, y, theta, phi] (towing N trailers: or [x, y, theta, phi, theta_1..theta_N], "
+                         f"absolute headings): finite, |x|, |y| <= {_W} m, |phi| <= {_MAX_PHI_RAD:g} rad",
+                         "start (required, or initial_chained); with 4 values trailers start aligned with the car",
+                         length=4, max_length=9, check=_state_ok),
     "initial_chained": Key("vector", f"[x1, x2, x3, x4]: finite, |x1|, |x4| <= {_W} m",
                            "start in chained coordinates (8) (instead of initial_state)", length=4,
                            check=_chained_ok),

@@ -1,8 +1,15 @@
-"""The reference and error columns of ``trajectory.csv``, after the run's own columns (pure, numpy).
+"""The trailer, reference and error columns of ``trajectory.csv``, after the run's own columns (pure, numpy).
 
 The first seven columns (:data:`car_tools.report.COLUMNS`: t, x, y, theta, phi, v1, v2) are the
-run's state and inputs; these come after them, per kind of reference, from the arrays the
-analysis already computed (:mod:`car_tools.metrics`), so writing them costs no second pass:
+run's state and inputs. A car towing N trailers (``vehicle.trailers``) adds, right after them,
+``theta_1..theta_N`` (rad, unwrapped): the trailer headings the controller was given (the measured
+car heading minus the exact hitch angles, :func:`car_common.trailer_geometry.trailer_headings_from_hitches`);
+without trailers there are none, and the file is as before. Then, per kind of reference, from the
+arrays the analysis already computed (:mod:`car_tools.metrics`), so writing them costs no second pass
+(for a strategy whose ``steered_point`` is ``last_trailer_axle`` the "actual" pose in every error
+below, and the reference pose ``x_d, y_d, theta_d``, are the last trailer's axle midpoint and
+heading, :func:`car_tools.steered_point.at_last_axle`; ``phi_d, v1_d, v2_d`` are then those of a car
+whose rear axle drives the reference curve, not of the towing car):
 
 - trajectory: the reference car state of (21)-(24) ``x_d, y_d`` (m), ``theta_d, phi_d`` (rad),
   the feedforward ``v1_d`` (m/s), ``v2_d`` (rad/s), and the errors reference minus actual
@@ -33,6 +40,31 @@ KIND_COLUMNS: Mapping[ReferenceKind, tuple[str, ...]] = {
     ReferenceKind.PATH: ("s", "d", "theta_p"),
     ReferenceKind.GOAL: ("x_g", "y_g", "theta_g", "phi_g", "dist_g"),
 }
+
+
+def trailer_columns(arrays: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """``theta_1..theta_N`` of a run's arrays (empty for the car alone), in order."""
+    out: dict[str, np.ndarray] = {}
+    while f"theta_{len(out) + 1}" in arrays:
+        out[f"theta_{len(out) + 1}"] = np.asarray(arrays[f"theta_{len(out) + 1}"], dtype=float)
+    return out
+
+
+def trailer_metrics(arrays: Mapping[str, Any], trailers: Any) -> dict[str, Any]:
+    """What a run with trailers says about its hitches: the peak |beta_i| (rad) of each hitch
+    angle beta_i = theta_{i-1} - theta_i over the run, with its time, and whether any reached pi/2
+    (``jackknifed``), from the columns ``theta_1..theta_N``."""
+    t = np.asarray(arrays["t"], dtype=float)
+    previous = np.asarray(arrays["theta"], dtype=float)
+    peaks = []
+    for i in range(1, len(trailers) + 1):
+        heading = np.asarray(arrays[f"theta_{i}"], dtype=float)
+        beta = np.abs(wrap_angle(previous - heading))
+        k = int(np.argmax(beta))
+        peaks.append({"value": float(beta[k]), "t": float(t[k])})
+        previous = heading
+    return {"lengths": [float(d) for d in trailers], "max_abs_hitch": peaks,
+            "jackknifed": bool(any(p["value"] >= 0.5 * np.pi for p in peaks))}
 
 
 def extra_columns(plot: Mapping[str, Any]) -> dict[str, np.ndarray]:

@@ -4,7 +4,8 @@ turning the simulator's and the controller's numbers into messages and back.
 - ``odom`` (nav_msgs/Odometry): rear-axle midpoint in ``odom``, child ``base_link``;
   twist.linear.x = v1, twist.angular.z = theta'.
 - ``joint_states`` (sensor_msgs/JointState): ``steering`` (position phi, velocity phi'),
-  ``rear_wheel`` (angle, rate); same stamp as ``odom``.
+  ``rear_wheel`` (angle, rate), and for a car towing N trailers ``hitch_1..hitch_N`` (hitch angles
+  beta_i = theta_{i-1} - theta_i and their rates, rad, rad/s); same stamp as ``odom``.
 - ``drive_cmd`` (sensor_msgs/JointState): names ``[drive, steering]``, velocity ``[v1, v2]``;
   when ``position`` is non-empty its ``steering`` entry is a steering-angle set-point (rad) and the
   steering velocity is ignored. Stamped with the time of the state it answers.
@@ -38,7 +39,7 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from car_common.contract import BASE_FRAME, DRIVE_JOINT, ODOM_FRAME, REAR_WHEEL_JOINT, STEERING_JOINT
+from car_common.contract import BASE_FRAME, DRIVE_JOINT, ODOM_FRAME, REAR_WHEEL_JOINT, STEERING_JOINT, hitch_joint_names
 from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
 from car_common.types import DriveCommand, Measurement, State
 
@@ -327,9 +328,11 @@ class WorldWire:
     published as soon as it is encoded), a drive command in."""
 
     def __init__(self, odom_frame: str = ODOM_FRAME, base_frame: str = BASE_FRAME,
-                 wheel_rate_per_speed: float = 1.0):
+                 wheel_rate_per_speed: float = 1.0, trailers: int = 0):
         self._odom = OdomEncoder(odom_frame, base_frame)
-        self._joints = JointStateEncoder([STEERING, REAR_WHEEL], 2, 2)
+        self.trailers = int(trailers)  #: N: hitch_1..hitch_N follow steering and rear_wheel
+        self._joints = JointStateEncoder([STEERING, REAR_WHEEL, *hitch_joint_names(trailers)], 2 + trailers,
+                                         2 + trailers)
         self._clock = ClockEncoder()
         self.wheel_rate_per_speed = wheel_rate_per_speed  #: rad/s of the rear wheel per m/s of v1
 
@@ -338,6 +341,9 @@ class WorldWire:
         return self._odom.encode(stamp_ns, m.x, m.y, qz, qw, m.drive_velocity, m.yaw_rate)
 
     def encode_joint_states(self, stamp_ns: int, m: Measurement) -> bytes:
+        if self.trailers:
+            return self._joints.encode(stamp_ns, (m.phi, m.rear_wheel_angle, *m.hitches),
+                                       (m.steering_rate, m.drive_velocity * self.wheel_rate_per_speed, *m.hitch_rates))
         return self._joints.encode(stamp_ns, (m.phi, m.rear_wheel_angle),
                                    (m.steering_rate, m.drive_velocity * self.wheel_rate_per_speed))
 
@@ -357,20 +363,52 @@ class WorldWire:
         return command, fields.stamp_ns, ""
 
 
+def hitch_positions(joint_names: Sequence[str], joint_positions: Sequence[float], trailers: int
+                    ) -> tuple[tuple[float, ...] | None, str]:
+    """``(beta_1..beta_N, "")``: the ``hitch_1..hitch_N`` positions of a joint state (rad), or
+    ``(None, reason)`` when one is missing or non-finite."""
+    names = list(joint_names)
+    out = []
+    for name in hitch_joint_names(trailers):
+        i = _index(names, name)
+        if i is None or i >= len(joint_positions):
+            return None, f"joint_states has no {name!r} position ({trailers} trailers configured)"
+        beta = float(joint_positions[i])
+        if not math.isfinite(beta):
+            return None, f"non-finite {name}"
+        out.append(beta)
+    return tuple(out), ""
+
+
 class ControlWire:
     """The controller's side of the wire: odom and joint_states in, paired by stamp into the
-    state (x, y, theta, phi); a drive command ``(v1, v2)`` out."""
+    state (x, y, theta, phi), for a car towing ``trailers`` trailers
+    ``(x, y, theta, phi, theta_1..theta_N)`` with ``theta_i`` from the hitch angles
+    (:func:`car_common.trailer_geometry.trailer_headings_from_hitches`); a drive command ``(v1, v2)`` out."""
 
     decode_odom = staticmethod(decode_odom)
     decode_joint_states = staticmethod(decode_joint_state)
 
-    def __init__(self):
+    def __init__(self, trailers: int = 0):
         self._cmd = JointStateEncoder([DRIVE, STEERING], 0, 2)
+        self.trailers = int(trailers)
 
-    @staticmethod
-    def state(odom: OdomPose, joints: JointStateFields) -> tuple[State | None, str]:
+    def state(self, odom: OdomPose, joints: JointStateFields) -> tuple[State | None, str]:
         """The state of an odom/joint_states pair, or ``(None, reason)``."""
-        return state_from_fields(odom.x, odom.y, odom.qx, odom.qy, odom.qz, odom.qw, joints.name, joints.position)
+        state, reason = state_from_fields(odom.x, odom.y, odom.qx, odom.qy, odom.qz, odom.qw, joints.name,
+                                          joints.position)
+        if state is None or not self.trailers:
+            return state, reason
+        from car_common.trailer_geometry import trailer_headings_from_hitches
+
+        hitches, reason = hitch_positions(joints.name, joints.position, self.trailers)
+        if hitches is None:
+            return None, reason
+        return (*state, *trailer_headings_from_hitches(state[2], hitches)), ""  # type: ignore[return-value]
+
+    def has_hitches(self, joints: JointStateFields) -> bool:
+        """Whether ``joints`` carries every hitch angle the configured trailers need (always, without trailers)."""
+        return not self.trailers or hitch_positions(joints.name, joints.position, self.trailers)[0] is not None
 
     def encode_command(self, stamp_ns: int, drive_velocity: float, steering_rate: float) -> bytes:
         return self._cmd.encode(stamp_ns, (), (drive_velocity, steering_rate))

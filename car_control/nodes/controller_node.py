@@ -12,7 +12,13 @@ Parameters (``--ros-args -p name:=value`` or ``--params-file config/strategies/<
 list with defaults and valid ranges is printed by ``controller --help`` (generated from the
 declarations in :mod:`car_control.nodes.controller_params`): ``strategy``, every
 ``<strategy>.<gain>`` of every registered strategy, ``wheelbase``, ``mode``, ``control_period``,
-``reference_timeout``, ``state_timeout`` and the input guard's four bounds (:mod:`car_common.bounds`).
+``reference_timeout``, ``state_timeout``, ``trailers`` and the input guard's four bounds (:mod:`car_common.bounds`).
+
+A car towing N trailers (``trailers``: d_1..d_N, m, set at start-up): the state handed to the
+strategy is ``(x, y, theta, phi, theta_1..theta_N)``, the headings decoded from the ``hitch_1..hitch_N``
+positions of ``joint_states`` (:meth:`car_common.ros.codecs.ControlWire.state`; a law without
+``uses_trailers`` is given the car's four values by ``safe_command``); a joint state lacking them is
+dropped and counted (``dropped_joint_states_without_hitches``).
 
 Run-time changes: setting ``strategy``, ``wheelbase`` or a gain of the active strategy builds a
 NEW strategy from a clean state (``reset``), logs the switch and reports it on ``/diagnostics``
@@ -104,7 +110,7 @@ class ControllerNode(Node):
         self._values = declare(self, specs)    # ValueError (refused at start-up) names the parameter
         self.bounds = bounds_from(self._values)
         self.mode = self._values["mode"]
-        self.wire = ControlWire()
+        self.wire = ControlWire(len(self._values["trailers"]))
 
         # The answering rules (pure, shared with the headless runner) and the pairing of the halves.
         self.policy = CommandPolicy(make_strategy(self._values), self.bounds, self._values["reference_timeout"],
@@ -267,6 +273,10 @@ class ControllerNode(Node):
         msg = self.wire.decode_joint_states(data)
         if msg is None:
             self.policy.drop("malformed_joint_states", "joint_states: not a CDR sensor_msgs/JointState")
+            return
+        if not self.wire.has_hitches(msg):   # towing: a joint state without hitch_1..hitch_N is no state
+            self.policy.drop("joint_states_without_hitches",
+                             f"joint_states at {msg.stamp_ns} ns lacks hitch_1..hitch_{self.wire.trailers}")
             return
         self._on_pair(msg.stamp_ns, self.pairing.add_joint_states(msg.stamp_ns, msg))
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from car_common.bounds import bound_specs
-from car_common.parameters import Spec, help_line
+from car_common.parameters import FLOAT_LIST, Spec, help_line
 from car_control import strategies as registry
 from car_control.reference.kinds import ReferenceKind
 from car_control.strategies.base import Strategy, gain_spec, gain_specs
@@ -34,6 +34,9 @@ PARAMETERS = [
     Spec("wheelbase", 1.0, "Wheelbase l of the car.", "m", minimum=0.0, exclusive_minimum=True, read_only=False),
     Spec("mode", LOCKSTEP, "lockstep: answer every state; realtime: a timer at the control rate.",
          choices=MODES),
+    Spec("trailers", [], "Lengths d_1..d_N of the towed on-axle trailers, hitch to axle (at most 5; empty: none); "
+         "the hitch angles come as hitch_1..hitch_N on joint_states.", "m", type=FLOAT_LIST, minimum=0.0,
+         exclusive_minimum=True, maximum=100.0),
     Spec("control_period", 0.001, "Realtime command period (node clock).", "s", minimum=1e-5, maximum=1.0),
     Spec("reference_timeout", 1.0, "Missing reference: lockstep wait (wall s); trajectory stale after its end "
          "+ this (sim s).", "s", minimum=0.0, exclusive_minimum=True, read_only=False),
@@ -95,7 +98,10 @@ def gain_owners(specs: list[Spec]) -> dict[str, str]:
 def make_strategy(values: Mapping[str, Any]) -> Strategy:
     """The strategy the (validated) parameter values select, with its gains."""
     name = values["strategy"]
-    return registry.make_strategy(name, values["wheelbase"], gains_of(values, name))
+    trailers = tuple(values.get("trailers", ()))
+    if len(trailers) > 5:
+        raise ValueError(f"parameter 'trailers' must be at most 5 lengths, got {len(trailers)}")
+    return registry.make_strategy(name, values["wheelbase"], gains_of(values, name), trailers=trailers)
 
 
 def change_summary(changed: set[str], owners: Mapping[str, str]) -> tuple[set[str], set[str], str]:

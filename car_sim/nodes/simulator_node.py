@@ -32,6 +32,14 @@ bounds: |phi| is held at max_steering_angle, a set-point is approached at max_st
 most, and at the workspace edge the car stops where it is (the step that would leave it is not
 taken; ``guard_workspace_bound`` counts them). ``initial_state`` must lie within the bounds.
 
+A car towing N trailers (``trailers``: d_1..d_N, m; ``initial_trailer_headings``: their start
+headings, empty = aligned with the car): the car and its trailers are integrated together
+(:mod:`car_sim.trailers`; the actuator non-idealities act on the car's inputs as without trailers),
+``joint_states`` adds ``hitch_1..hitch_N`` with the hitch angles beta_i = theta_{i-1} - theta_i
+(positions, rad, measured exactly: no noise, bias or quantisation) and their rates (rad/s), and a
+step ending with some |beta_i| >= pi/2 (jackknife) is counted as ``guard_jackknife``. An
+``initialpose`` lines the trailers up behind the car.
+
 With ``duration`` > 0 the node exits (code 0) once the state at ``duration`` has been published
 (and, in lockstep, answered). Invalid parameters are refused at start-up with a message naming
 the parameter and its valid range (exit code 2).
@@ -66,7 +74,7 @@ from car_common.ros.startup import create_node, freeze_heap
 from car_common.types import DriveCommand
 from car_sim.nodes.cmd_vel import CmdVelInput
 from car_sim.nodes.realtime import RealtimeTicks, run_realtime
-from car_sim.nodes.simulator_params import PARAMETERS, vehicle_config
+from car_sim.nodes.simulator_params import PARAMETERS, initial_state, vehicle_config
 from car_sim.stepper import LOCKSTEP, REALTIME, SimulatorCore
 from car_sim.vehicle import Vehicle, initial_state_problem
 
@@ -82,12 +90,16 @@ class SimulatorNode(Node):
         super().__init__("simulator")
         self.p = declare(self, PARAMETERS)
         self.parameters = ParameterUpdates(self, PARAMETERS, self.p)   # every one read-only: refusals
-        config = vehicle_config(self.p)
+        try:
+            config = vehicle_config(self.p)
+            config.validate()
+        except ValueError as exc:   # the trailers' check names VehicleConfig.trailers
+            raise ValueError(f"parameter {exc}" if str(exc).startswith("trailers") else str(exc)) from None
         self.bounds = bounds_from(self.p)
         problem = initial_state_problem(self.bounds, self.p["initial_state"])
         if problem:
             raise ValueError(problem.replace("initial_state", "parameter 'initial_state'", 1))
-        self.core = SimulatorCore(Vehicle(config, tuple(self.p["initial_state"]), self.bounds),
+        self.core = SimulatorCore(Vehicle(config, initial_state(self.p), self.bounds),
                                   int(round(self.p["control_period"] * 1e9)), self.p["mode"],
                                   int(round(self.p["cmd_timeout"] * 1e9)), self.bounds)
         self.end_ns = int(round(self.p["duration"] * 1e9))
@@ -109,14 +121,16 @@ class SimulatorNode(Node):
         self._last_publish_wall = 0.0
         self._first_publish_wall: float | None = None
         # Serialized-message templates refilled every step (no Python message objects).
-        self.wire = WorldWire(self.p["odom_frame"], self.p["base_frame"], 1.0 / config.wheel_radius)
+        self.wire = WorldWire(self.p["odom_frame"], self.p["base_frame"], 1.0 / config.wheel_radius,
+                              trailers=len(config.trailers))
         self.started = False
         # Realtime: one step per core.period / real_time_factor wall s.
         self.ticks = RealtimeTicks(self.core.period / self.p["real_time_factor"], self.get_logger())
         if self.p["mode"] == LOCKSTEP:
             self.create_timer(self.p["republish_period"], self.on_republish)
         self.get_logger().info(
-            f"simulator: {config.model}, l={config.wheelbase} m, mode={self.p['mode']}, "
+            f"simulator: {config.model}, l={config.wheelbase} m"
+            f"{f', trailers {list(config.trailers)} m' if config.trailers else ''}, mode={self.p['mode']}, "
             f"period={self.core.period} s, profile={self.p['profile']}")
 
     # -- publishing ----------------------------------------------------------------------------

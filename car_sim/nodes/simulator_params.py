@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 from car_common.bounds import bound_specs
-from car_common.parameters import FLOAT, Spec
+from car_common.parameters import FLOAT, FLOAT_LIST, Spec
 from car_sim.models import MODELS
 from car_sim.stepper import LOCKSTEP, MODES
 from car_sim.vehicle import REALISTIC_ACTUATORS, REALISTIC_NOISE, ActuatorOptions, NoiseOptions, VehicleConfig
@@ -19,6 +19,11 @@ PARAMETERS = [
     Spec("initial_state", [0.0, 0.0, 0.0, 0.0], "Start [x m, y m, theta rad, phi rad] of the rear-axle midpoint.",
          length=4),
     Spec("model", "rear_drive", "Kinematic model.", choices=tuple(MODELS)),
+    Spec("trailers", [], "Lengths d_1..d_N of the towed on-axle trailers, hitch to axle (at most 5, model "
+         "rear_drive; empty: none). Their hitch angles are published as hitch_1..hitch_N on joint_states.", "m",
+         type=FLOAT_LIST, minimum=0.0, exclusive_minimum=True, maximum=100.0),
+    Spec("initial_trailer_headings", [], "Start headings theta_1..theta_N of the trailers, absolute (empty: "
+         "aligned with the car).", "rad", type=FLOAT_LIST),
     Spec("mode", LOCKSTEP, "Stepping: lockstep (deterministic) or realtime (wall clock).", choices=tuple(MODES)),
     Spec("control_period", 0.001, "Control period: one state published per period.", "s", minimum=1e-5,
          maximum=1.0),
@@ -113,4 +118,16 @@ def vehicle_config(p: dict) -> VehicleConfig:
         heading_resolution=pick(p["heading_resolution"], base_noise.heading_resolution, -1.0),
         steering_resolution=pick(p["steering_resolution"], base_noise.steering_resolution, -1.0))
     return VehicleConfig(wheelbase=p["wheelbase"], model=p["model"], wheel_radius=p["wheel_radius"],
-                         substeps=p["substeps"], actuators=act, noise=noise)
+                         substeps=p["substeps"], actuators=act, noise=noise,
+                         trailers=tuple(float(d) for d in p.get("trailers", ())))
+
+
+def initial_state(p: dict) -> tuple[float, ...]:
+    """The start of the parameters: ``initial_state`` and, towing, ``initial_trailer_headings``
+    (empty: the trailers aligned with the car). ValueError names the parameter."""
+    headings = list(p.get("initial_trailer_headings", ()))
+    n = len(p.get("trailers", ()))
+    if headings and len(headings) != n:
+        raise ValueError(f"parameter 'initial_trailer_headings' must be empty or {n} headings (one per trailer), "
+                         f"got {len(headings)}")
+    return tuple(p["initial_state"]) + tuple(float(h) for h in headings)
