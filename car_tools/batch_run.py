@@ -81,7 +81,11 @@ class BatchResult:
 
 
 def batch_reason(scenario: Any, strategy: Any = None) -> str:
-    """'' when ``scenario`` can run in a batch, else why it goes to the scalar runner."""
+    """'' when ``scenario`` can run in a batch, else why it goes to the scalar runner (a car towing
+    trailers always: :class:`car_sim.batch_vehicle.BatchVehicle` integrates the car alone)."""
+    trailers = tuple(getattr(scenario.vehicle, "trailers", ()))
+    if trailers:
+        return f"vehicle: tows {len(trailers)} trailer(s) (the batch vehicle has no trailers)"
     strategy = strategy or make_strategy(scenario.strategy.name, controller_wheelbase(scenario),
                                          scenario.strategy.gains)
     if not callable(getattr(strategy, "batch_command", None)):
