@@ -8,6 +8,9 @@ computed here so they can be tested without ROS.
   body (a box from ``-overhang`` behind the rear axle to ``l + overhang`` ahead of it) and four
   wheels, the two front ones turned by ``phi``. Proportions as the figures draw the car
   (:func:`car_tools.figures.car_outline`): width 0.5 l, overhang 0.2 l, wheel 0.25 l long.
+- :func:`trailer_shapes`: the on-axle trailers a car tows (ns ``trailers``): for trailer i a body box
+  over its axle, the axle with its two wheels, and the drawbar from the axle to the hitch (the
+  previous axle's midpoint), at the axle positions of :mod:`car_common.trailer_geometry`.
 - :func:`polyline_shape`: a reference path or trajectory as one line strip (at most
   ``max_points`` points, :func:`decimate_indices`).
 - :func:`goal_shape`: the goal posture as an arrow; :func:`point_shape`: a sphere (the reference
@@ -29,6 +32,10 @@ BODY_COLOR: Color = (0.20, 0.45, 0.85, 0.6)
 REAR_WHEEL_COLOR: Color = (0.1, 0.1, 0.1, 1.0)
 FRONT_WHEEL_COLOR: Color = (0.85, 0.15, 0.15, 1.0)   # the steered wheels, red as in the figures
 REFERENCE_COLOR: Color = (0.1, 0.7, 0.2, 1.0)
+TRAILER_COLOR: Color = (0.55, 0.35, 0.75, 0.6)
+DRAWBAR_COLOR: Color = (0.2, 0.2, 0.2, 1.0)
+#: Shapes per trailer: body, axle, left wheel, right wheel, drawbar (ids 5 (i - 1) + 0..4).
+TRAILER_SHAPES = 5
 GOAL_COLOR: Color = (0.95, 0.6, 0.05, 1.0)
 
 
@@ -89,6 +96,36 @@ def car_shapes(x: float, y: float, theta: float, phi: float, geometry: CarGeomet
             (g.wheelbase, -0.5 * g.width, theta + phi, FRONT_WHEEL_COLOR)), start=1):
         wx, wy = _world(x, y, theta, px, py)
         shapes.append(Shape(ns, i, CUBE, wx, wy, h, yaw, wheel, color))
+    return shapes
+
+
+def trailer_shapes(x: float, y: float, trailer_headings: Sequence[float], trailer_lengths: Sequence[float],
+                   geometry: CarGeometry, ns: str = "trailers") -> list[Shape]:
+    """The trailers behind the car at rear axle ``(x, y)``: trailer i (heading ``theta_i``, length
+    ``d_i`` from the hitch to its axle, m) is a body box from 0.2 d_i behind its axle to 0.6 d_i
+    ahead of it (as wide as the car), its axle (a thin box across) with two wheels, and the drawbar,
+    a line from the front of the body to the hitch at the previous axle's midpoint."""
+    from car_common.trailer_geometry import axle_positions
+
+    g = geometry
+    h = 0.5 * g.height
+    points = axle_positions(x, y, trailer_headings, trailer_lengths)
+    shapes: list[Shape] = []
+    for i, (heading, length) in enumerate(zip(trailer_headings, trailer_lengths)):
+        ax, ay = points[i + 1]
+        base = TRAILER_SHAPES * i
+        bx, by = _world(ax, ay, heading, 0.2 * length, 0.0)
+        shapes.append(Shape(ns, base, CUBE, bx, by, h, heading, (0.8 * length, g.width, g.height), TRAILER_COLOR))
+        shapes.append(Shape(ns, base + 1, CUBE, ax, ay, h, heading, (g.wheel_width, g.width, g.wheel_width),
+                            DRAWBAR_COLOR))
+        wheel = (g.wheel_length, g.wheel_width, 2 * h)
+        for k, side in enumerate((0.5, -0.5), start=2):
+            wx, wy = _world(ax, ay, heading, 0.0, side * g.width)
+            shapes.append(Shape(ns, base + k, CUBE, wx, wy, h, heading, wheel, REAR_WHEEL_COLOR))
+        fx, fy = _world(ax, ay, heading, 0.6 * length, 0.0)
+        hx, hy = points[i]
+        shapes.append(Shape(ns, base + 4, LINE_STRIP, 0.0, 0.0, 0.0, 0.0, (0.3 * g.wheel_width, 0.0, 0.0),
+                            DRAWBAR_COLOR, ((fx, fy, h), (hx, hy, h))))
     return shapes
 
 

@@ -7,10 +7,12 @@ frame each time a state's stamp reaches the next multiple of 1 / rate) publishes
 ``odom``, every header filled and stamped with the sim time of the state drawn:
 
 - ``markers`` (visualization_msgs/MarkerArray): the car's body and wheels, the front ones
-  steered by phi (ns ``car``), where the reference car is now (``reference_point``, trajectory
-  references); the reference path or trajectory as a line strip (``reference``) and the goal as
-  an arrow (``goal``), these two at the first frame after they change and then every
-  ``reference_period`` s of sim time (a viewer that joins late or seeks in a bag still gets them);
+  steered by phi (ns ``car``), towing (``trailers``) each trailer's body, axle, wheels and drawbar
+  (ns ``trailers``, from the ``hitch_1..hitch_N`` of ``joint_states``), where the reference car is
+  now (``reference_point``, trajectory references); the reference path or trajectory as a line
+  strip (``reference``) and the goal as an arrow (``goal``), these two at the first frame after
+  they change and then every ``reference_period`` s of sim time (a viewer that joins late or
+  seeks in a bag still gets them);
 - ``base_transform`` (geometry_msgs/TransformStamped): ``odom`` -> ``base_link``. Foxglove reads a
   TransformStamped topic as a transform; with tf2 (RViz) a one-line relay puts it on ``/tf``;
 - ``driven_path`` (nav_msgs/Path): the path driven so far, a pose every ``path_spacing`` m (at most
@@ -23,7 +25,7 @@ which is why it also subscribes ``drive_cmd``, best effort, only counting it), i
 and references are dropped and counted in its log).
 
 Parameters (``--ros-args -p name:=value``; ``visualizer --help`` lists them with their defaults and
-valid ranges): ``rate``, ``wheelbase``, ``path_spacing``, ``max_path_poses``, ``reference_points``,
+valid ranges): ``rate``, ``wheelbase``, ``trailers``, ``path_spacing``, ``max_path_poses``, ``reference_points``,
 ``reference_period``. A bad value is refused at start-up naming the parameter and its range (exit 2).
 """
 from __future__ import annotations
@@ -55,13 +57,15 @@ from car_common.markers import (
     goal_shape,
     point_shape,
     polyline_shape,
+    trailer_shapes,
 )
-from car_common.parameters import Spec, help_lines
+from car_common.parameters import FLOAT_LIST, Spec, help_lines
 from car_common.ros import loops
-from car_common.ros.codecs import decode_joint_state, decode_odom, state_from_fields
+from car_common.ros.codecs import decode_joint_state, decode_odom, hitch_positions, state_from_fields
 from car_common.ros.params import declare
 from car_common.ros.qos import LATCHED, STREAM_QOS
 from car_common.ros.startup import create_node
+from car_common.trailer_geometry import trailer_headings_from_hitches
 from car_control.nodes import visualizer_messages as vm
 from car_control.nodes.reference_wire import msg_to_goal, msg_to_path_points, msg_to_trajectory
 from car_control.reference.display import path_polyline, trajectory_point, trajectory_polyline
@@ -82,6 +86,8 @@ def parameter_table() -> list[Spec]:
              minimum=0.0, exclusive_minimum=True, maximum=1000.0),
         Spec("wheelbase", 1.0, "Wheelbase l of the car drawn (body and wheels in the figures' proportions).", "m",
              minimum=0.0, exclusive_minimum=True, maximum=100.0),
+        Spec("trailers", [], "Lengths d_1..d_N of the trailers drawn (hitch to axle; empty: none).", "m",
+             type=FLOAT_LIST, minimum=0.0, exclusive_minimum=True, maximum=100.0),
         Spec("path_spacing", 0.05, "Distance between poses kept on driven_path (0: every state).", "m",
              minimum=0.0, maximum=100.0),
         Spec("max_path_poses", 5000, "Most poses on driven_path (every other one is dropped when full).",
@@ -101,6 +107,7 @@ class VisualizerNode(Node):
         super().__init__("visualizer")
         self.values = v = declare(self, parameter_table())   # ValueError: refused at start-up
         self.geometry = CarGeometry.of_wheelbase(v["wheelbase"])
+        self.trailers = tuple(v["trailers"])
         self.frames = FrameClock(max(1, int(round(1e9 / v["rate"]))))
         self.path = DrivenPath(v["path_spacing"], v["max_path_poses"])
         self.reference_period_ns = int(round(v["reference_period"] * 1e9))
@@ -169,6 +176,11 @@ class VisualizerNode(Node):
                                           joints.position)
         if state is None:
             return self._drop("state_" + reason.replace(" ", "_").replace("'", ""))
+        if self.trailers:
+            hitches, _ = hitch_positions(joints.name, joints.position, len(self.trailers))
+            if hitches is None:
+                return self._drop("state_without_hitches")
+            state = (*state, *trailer_headings_from_hitches(state[2], hitches))
         if self.latest is not None and stamp == self.latest[0]:
             return   # the simulator re-publishing a state while it waits
         self.path.add(stamp, state[0], state[1], state[2])
@@ -220,8 +232,10 @@ class VisualizerNode(Node):
     # -- drawing ----------------------------------------------------------------------------------
     def draw(self, stamp: int, state: tuple[float, float, float, float]) -> None:
         """One frame of the state at ``stamp`` (sim ns): markers, transform, driven path."""
-        x, y, theta, phi = state
+        x, y, theta, phi = state[:4]
         shapes = car_shapes(x, y, theta, phi, self.geometry)
+        if self.trailers:
+            shapes += trailer_shapes(x, y, state[4:], self.trailers, self.geometry)
         markers = vm.marker_array(shapes, stamp)
         if self.trajectory is not None:
             point = trajectory_point(self.trajectory, stamp * 1e-9)
