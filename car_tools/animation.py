@@ -2,7 +2,8 @@
 
 ``car report RUN --animate`` (:mod:`car_tools.report_cmd`) calls :func:`write_animation`. Each frame
 shows the reference (trajectory or path, dashed) or the goal, the driven trace up to that time, the
-car outline with its steered front wheel (:func:`car_tools.figures.car_outline`), the reference
+car outline with its steered front wheel (:func:`car_tools.figures.car_outline`) and, for a car
+towing trailers, each trailer (:func:`car_tools.trailer_figures.trailer_outlines`), the reference
 point at that time (the desired position of a trajectory, the nearest path point; the goal is
 static) and the time. One Figure is built and drawn once; per frame the moving artists are updated
 (``set_data``) and drawn over the saved background (blitting). The Agg canvas' RGB pixels are piped
@@ -109,9 +110,10 @@ def scene_inputs(arrays: Mapping[str, np.ndarray], scenario: Any, idx: np.ndarra
     ``wheelbase`` (m; 1 without a scenario, as ``car report``'s motion.png), ``line`` (x, y of the
     trajectory at up to :data:`TRACE_POINTS` run times, or the path's points), ``points`` (x, y, label
     of the reference point at each frame: the desired position of a trajectory, the nearest path
-    point to the rear axle) and ``goal`` (x, y, theta)."""
+    point to the rear axle), ``goal`` (x, y, theta) and ``trailers`` (d_1..d_N, m, when the run has
+    the columns theta_1..theta_N)."""
     if scenario is None:
-        return {"wheelbase": 1.0, "line": None, "points": None, "goal": None}
+        return {"wheelbase": 1.0, "line": None, "points": None, "goal": None, "trailers": ()}
     from car_control.reference.kinds import ReferenceKind, reference_kind
     from car_tools.metrics import path_xy, reference_states
     from car_tools.report import build_run_reference
@@ -119,7 +121,10 @@ def scene_inputs(arrays: Mapping[str, np.ndarray], scenario: Any, idx: np.ndarra
     wheelbase = float(scenario.vehicle.wheelbase)
     reference = build_run_reference(scenario)
     kind = reference_kind(scenario.reference.kind)
-    out: dict[str, Any] = {"wheelbase": wheelbase, "line": None, "points": None, "goal": None}
+    trailers = tuple(getattr(scenario.vehicle, "trailers", ()))
+    if any(f"theta_{i}" not in arrays for i in range(1, len(trailers) + 1)):
+        trailers = ()
+    out: dict[str, Any] = {"wheelbase": wheelbase, "line": None, "points": None, "goal": None, "trailers": trailers}
     t = arrays["t"]
     if kind is ReferenceKind.TRAJECTORY:
         rows = np.unique(np.linspace(0, t.size - 1, min(t.size, TRACE_POINTS)).round().astype(int))
@@ -162,6 +167,11 @@ class Scene:
         ax = self.ax = self.fig.add_subplot(1, 1, 1)
         self.fig.subplots_adjust(left=0.11, right=0.97, top=0.92, bottom=0.1)
         xs, ys = [x], [y]
+        if inputs.get("trailers"):   # the frame holds the trailers too
+            from car_tools.trailer_figures import last_axle_xy
+            lx, ly = last_axle_xy(arrays, inputs["trailers"])
+            xs.append(lx)
+            ys.append(ly)
         if inputs["line"] is not None:
             rx, ry = (np.asarray(v, dtype=float) for v in inputs["line"])
             ridx = decimate(rx.size, rx, ry)
@@ -180,6 +190,11 @@ class Scene:
                       for name, color, lw in (("body", "0.25", 1.1), ("axle", "0.25", 1.1), ("rear_left", "k", 2.4),
                                               ("rear_right", "k", 2.4), ("front", "C3", 2.4))}
         self.parts["front"].set_label("steered wheel")
+        self.trailers = tuple(inputs.get("trailers", ()))
+        self.trailer_parts = [{name: ax.plot([], [], color=color, lw=lw, solid_capstyle="butt", zorder=5)[0]
+                               for name, color, lw in (("body", "C4", 1.1), ("axle", "C4", 1.1), ("left", "k", 2.4),
+                                                       ("right", "k", 2.4), ("drawbar", "0.2", 0.9))}
+                              for _ in self.trailers]
         self.refs = inputs["points"]
         self.ref_dot = None
         if self.refs is not None:
@@ -195,7 +210,8 @@ class Scene:
         ax.legend(loc="best", fontsize=7)
         ax.set_title(title, fontsize=10)
         dot = [self.ref_dot] if self.ref_dot is not None else []
-        self.moving = [self.trace, *dot, *self.parts.values(), self.text]  # in drawing order
+        trailer_lines = [line for parts in self.trailer_parts for line in parts.values()]
+        self.moving = [self.trace, *dot, *self.parts.values(), *trailer_lines, self.text]  # in drawing order
         self._background()
 
     def _limits(self, xs: np.ndarray, ys: np.ndarray) -> None:
@@ -232,6 +248,13 @@ class Scene:
                               self.wheelbase)
         for name, line in self.parts.items():
             line.set_data(parts[name][0], parts[name][1])
+        if self.trailers:
+            from car_tools.trailer_figures import trailer_outlines
+            headings = [float(a[f"theta_{j}"][i]) for j in range(1, len(self.trailers) + 1)]
+            outlines = trailer_outlines(float(a["x"][i]), float(a["y"][i]), headings, self.trailers, self.wheelbase)
+            for lines, outline in zip(self.trailer_parts, outlines):
+                for name, line in lines.items():
+                    line.set_data(outline[name][0], outline[name][1])
         if self.ref_dot is not None:
             self.ref_dot.set_data([self.refs[0][k]], [self.refs[1][k]])
         speed = f"  (x{self.speed:.3g})" if abs(self.speed - 1.0) > 1e-3 else ""

@@ -99,8 +99,11 @@ def car_outline(x: float, y: float, theta: float, phi: float, wheelbase: float
 
 def plot_motion(path: Path, arrays: Mapping[str, np.ndarray], wheelbase: float, title: str = "",
                 reference_xy: tuple[np.ndarray, np.ndarray] | None = None,
-                goal: Sequence[float] | None = None, snapshots: int = SNAPSHOTS) -> Path:
-    """Cartesian motion with car outlines at ``snapshots`` instants (stroboscopic view)."""
+                goal: Sequence[float] | None = None, snapshots: int = SNAPSHOTS,
+                trailers: Sequence[float] = ()) -> Path:
+    """Cartesian motion with car outlines at ``snapshots`` instants (stroboscopic view); a car towing
+    ``trailers`` (d_1..d_N, m; columns theta_1..theta_N) with its trailers and the last axle's path
+    (:mod:`car_tools.trailer_figures`)."""
     fig, (ax,) = _figure(1, (6.5, 6.0))
     fig.subplots_adjust(left=0.12, right=0.97, top=0.92, bottom=0.1)
     x, y = arrays["x"], arrays["y"]
@@ -128,6 +131,10 @@ def plot_motion(path: Path, arrays: Mapping[str, np.ndarray], wheelbase: float, 
     ax.add_collection(LineCollection(bodies, colors=body_colors, linewidths=0.9))
     ax.add_collection(LineCollection(wheels, colors="k", linewidths=2.2, capstyle="butt"))
     ax.add_collection(LineCollection(fronts, colors="C3", linewidths=2.2, capstyle="butt", label="steered wheel"))
+    if trailers:
+        from car_tools.trailer_figures import draw_trailers
+        draw_trailers(ax, arrays, trailers, picks, wheelbase,
+                      [1 - j / max(1, len(picks) - 1) for j in range(len(picks))])
     ax.plot([x[0]], [y[0]], "o", color="C2", ms=5, label="start")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
@@ -225,13 +232,14 @@ KIND_FIGURES: Mapping[ReferenceKind, Callable[[Path, Mapping[str, np.ndarray], s
 def write_figures(out_dir: Path, arrays: Mapping[str, np.ndarray], kind: ReferenceKind | str, wheelbase: float,
                   title: str, ref_states: Mapping[str, np.ndarray] | None = None,
                   err: Mapping[str, np.ndarray] | None = None, goal: Sequence[float] | None = None,
-                  path_xy: tuple[np.ndarray, np.ndarray] | None = None) -> list[Path]:
+                  path_xy: tuple[np.ndarray, np.ndarray] | None = None, trailers: Sequence[float] = ()) -> list[Path]:
     """All figures of a run into ``out_dir``: motion, the kind's panel (:data:`KIND_FIGURES`) and
     inputs (with the feedforward of ``ref_states`` when given); returns their paths."""
     out_dir = Path(out_dir)
     files = []
     ref_xy = (ref_states["x"], ref_states["y"]) if ref_states is not None else path_xy
-    files.append(plot_motion(out_dir / "motion.png", arrays, wheelbase, f"{title}: cartesian motion", ref_xy, goal))
+    files.append(plot_motion(out_dir / "motion.png", arrays, wheelbase, f"{title}: cartesian motion", ref_xy, goal,
+                             trailers=trailers))
     panel = KIND_FIGURES[reference_kind(kind)](out_dir, arrays, title, err)
     if panel is not None:
         files.append(panel)

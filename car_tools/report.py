@@ -201,4 +201,4 @@ def _figures(out_dir: Path, arrays: Mapping[str, np.ndarray], scenario: Any, plo
                 F.plot_inputs(out_dir / "inputs.png", arrays, None, "inputs")]
     return F.write_figures(out_dir, arrays, plot["kind"], plot["wheelbase"], scenario.name,
                            ref_states=plot.get("ref_states"), err=plot.get("err"), goal=plot.get("goal"),
-                           path_xy=plot.get("path_xy"))
+                           path_xy=plot.get("path_xy"), trailers=plot.get("trailers", ()))
