@@ -287,7 +287,7 @@ def expand(spec: Any) -> Sweep:
                 for seed in seeds:
                     rwhere = f"{where}, {cond}, seed {seed}"
                     off = start_offset(seed, pert)
-                    q0 = [float(a + b) for a, b in zip(parsed.initial_state, off)]
+                    q0 = [float(a + b) for a, b in zip(parsed.initial_state, off)]   # the car's 4: trailers aligned
                     data = copy.deepcopy(base)
                     data["name"] = f"{tname}.{sname}.{cond.replace('=', '.')}.s{seed}"
                     data["description"] = (f"car sweep run: task {tname}, strategy {sname} "
@@ -328,7 +328,7 @@ def _check_run(data: Mapping[str, Any], checked: set[str]) -> None:
     if NAME_PATTERN.fullmatch(str(clean.get("name", ""))) is None:
         raise ValueError(f"scenario: name must be a file name, got {clean.get('name')!r}")
     _vehicle(clean["vehicle"])
-    problem = initial_state_problem(DEFAULT_BOUNDS, clean["initial_state"])
+    problem = initial_state_problem(DEFAULT_BOUNDS, clean["initial_state"][:4])
     if problem:
         raise ValueError(f"scenario: {' '.join(str(problem).split())}")
 

@@ -100,7 +100,7 @@ def make_strategy(values: Mapping[str, Any]) -> Strategy:
     name = values["strategy"]
     trailers = tuple(values.get("trailers", ()))
     if len(trailers) > 5:
-        raise ValueError(f"parameter 'trailers' must be at most 5 lengths, got {len(trailers)}")
+        raise ValueError(f"parameter 'trailers' must be at most 5 lengths (m), got {len(trailers)}")
     return registry.make_strategy(name, values["wheelbase"], gains_of(values, name), trailers=trailers)
 
 

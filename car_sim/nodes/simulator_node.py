@@ -94,7 +94,9 @@ class SimulatorNode(Node):
             config = vehicle_config(self.p)
             config.validate()
         except ValueError as exc:   # the trailers' check names VehicleConfig.trailers
-            raise ValueError(f"parameter {exc}" if str(exc).startswith("trailers") else str(exc)) from None
+            text = str(exc)
+            raise ValueError(f"parameter 'trailers'{text[len('trailers'):]}" if text.startswith("trailers")
+                             else text) from None
         self.bounds = bounds_from(self.p)
         problem = initial_state_problem(self.bounds, self.p["initial_state"])
         if problem:
