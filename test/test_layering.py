@@ -35,7 +35,8 @@ ROS_ROOTS = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "rcl_interfaces", "b
 #: Modules that are the ROS side by their job (prefix match on the dotted name).
 ROS_MODULES = ("car_common.ros", "car_sim.nodes", "car_control.nodes", "car_bag",
                # the car subcommands that start ROS processes or talk to them, or read bags (rclpy's deserialization)
-               "car_tools.cli", "car_tools.ros_run", "car_tools.run_cmd", "car_tools.processes", "car_tools.bench",
+               "car_tools.cli", "car_tools.ros_run", "car_tools.node_args", "car_tools.run_cmd", "car_tools.processes",
+               "car_tools.bench",
                "car_tools.loop_bench", "car_tools.report_cmd", "car_tools.teleop")
 
 
