@@ -119,6 +119,13 @@ def test_joint_states_carry_the_hitches_and_the_controller_decodes_the_full_stat
     assert reason == "" and len(state) == 6
     assert state[4:] == trailer_headings_from_hitches(state[2], m.hitches)
     assert state[4:] == pytest.approx(v.state[4:], abs=1e-12)
+    # exactly the state the headless runner hands the controller (car_tools.headless.simulate)
+    from car_common.frames import through_quaternion
+    from car_common.ros.codecs import decode_odom
+    wire_odom = decode_odom(WorldWire(trailers=2).encode_odom(10_000_000, m))
+    theta = through_quaternion(m.theta)
+    assert ControlWire(2).state(wire_odom, fields) == ((m.x, m.y, theta, m.phi,
+                                                        *trailer_headings_from_hitches(theta, m.hitches)), "")
     bare = JointStateFields(10_000_000, ["steering", "rear_wheel"], [0.1, 0.0], [0.0, 0.0])
     assert not ControlWire(2).has_hitches(bare) and ControlWire(0).has_hitches(bare)
     assert ControlWire(2).state(odom, bare) == (None, "joint_states has no 'hitch_1' position (2 trailers configured)")
@@ -190,3 +197,59 @@ def test_last_trailer_axle_is_where_the_errors_are_taken(monkeypatch):
     assert metrics["final_error"]["cartesian"] == pytest.approx(0.0, abs=1e-12)
     with pytest.raises(ValueError, match="no column theta_2"):
         at_last_axle({k: v for k, v in arrays.items() if k != "theta_2"}, (1.0, 0.8))
+
+
+FAKE_LAW = '''
+from car_control.reference.kinds import ReferenceKind
+from car_control.strategies.base import Strategy, StrategyOutput
+
+SEEN = []
+
+
+class FakeTrailerLaw(Strategy):
+    """Drives straight at 1 m/s and keeps the states it was given."""
+    name = "test_trailer_law"
+    _reference_kind = ReferenceKind.GOAL
+    steered_point = "last_trailer_axle"
+    uses_trailers = True
+
+    def command(self, t, state, reference):
+        SEEN.append(tuple(state))
+        return StrategyOutput(1.0, 0.0)
+
+
+STRATEGY = FakeTrailerLaw
+'''
+
+
+def test_a_trailer_law_gets_the_full_state_and_is_measured_at_the_last_axle(tmp_path, monkeypatch):
+    import importlib
+    import json
+    import sys
+
+    from car_control import strategies
+    from car_tools.headless import run_headless
+    from car_tools.report import read_trajectory_csv
+
+    (tmp_path / "fake_trailer_law_module.py").write_text(FAKE_LAW)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setitem(strategies._MODULES, "test_trailer_law", "fake_trailer_law_module")
+    data = {**TWO, "initial_state": [0.0, 0.0, 0.0, 0.0, 0.3, 0.1], "duration": 1.0,
+            "reference": {"kind": "goal", "goal": [1.0, 0.0, 0.0]}, "strategy": {"name": "test_trailer_law"}}
+    with pytest.raises(ValueError, match="controls a car towing trailers: give vehicle.trailers"):
+        parse_scenario({**data, "vehicle": {"wheelbase": 1.0}, "initial_state": [0.0, 0.0, 0.0, 0.0]})
+    s = parse_scenario(data)
+    run_headless(s, tmp_path / "out", figures=False)
+    seen = importlib.import_module("fake_trailer_law_module").SEEN
+    assert len(seen) == s.steps + 1 and all(len(q) == 6 for q in seen)
+    assert seen[0] == (0.0, 0.0, 0.0, 0.0, 0.3, 0.1)
+    arrays = read_trajectory_csv(tmp_path / "out" / "trajectory.csv")
+    assert np.array_equal(arrays["theta_1"], [q[4] for q in seen])
+    x_n, y_n = axle_positions(arrays["x"][-1], arrays["y"][-1], (arrays["theta_1"][-1], arrays["theta_2"][-1]),
+                              (1.0, 0.8))[-1]
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert metrics["steered_point"] == "last_trailer_axle"
+    assert metrics["final_error"]["x"] == pytest.approx(x_n - 1.0, abs=1e-12)   # goal frame: last axle - goal
+    assert metrics["final_error"]["y"] == pytest.approx(y_n, abs=1e-12)
+    assert arrays["x_g"][-1] == pytest.approx(x_n - 1.0, abs=1e-12)
+    sys.modules.pop("fake_trailer_law_module", None)
