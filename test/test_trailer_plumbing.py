@@ -8,7 +8,14 @@ import pytest
 from car_common.ros.codecs import ControlWire, JointStateFields, OdomPose, WorldWire, decode_joint_state
 from car_common.trailer_geometry import axle_positions, trailer_headings_from_hitches
 from car_common.types import DriveCommand
-from car_sim.vehicle import JACKKNIFE, REALISTIC_NOISE, Vehicle, VehicleConfig
+from car_sim.vehicle import (
+    JACKKNIFE,
+    REALISTIC_ACTUATORS,
+    REALISTIC_NOISE,
+    ActuatorOptions,
+    Vehicle,
+    VehicleConfig,
+)
 from car_tools.scenario import parse_scenario
 
 TWO = {"name": "tr2", "description": "two trailers on a circle of radius 3 m",
@@ -64,11 +71,14 @@ def _drive(vehicle, steps=300):
     return vehicle.state
 
 
-def test_trailers_do_not_change_the_car_and_follow_the_model():
-    """The trailers are a cascade behind the car: its four states are those of the car alone (to
-    rounding: towing, the car is integrated in RK4 with the trailers, alone by car_sim.integrate)."""
-    alone = _drive(Vehicle(VehicleConfig(), (0.0, 0.0, 0.2, 0.0)))
-    towing = _drive(Vehicle(VehicleConfig(trailers=(1.0, 0.5)), (0.0, 0.0, 0.2, 0.0)))
+@pytest.mark.parametrize("actuators", [ActuatorOptions(), ActuatorOptions(steering_time_constant=0.05),
+                                       ActuatorOptions(steering_backlash=0.01), REALISTIC_ACTUATORS])
+def test_trailers_do_not_change_the_car_and_follow_the_model(actuators):
+    """The trailers are a cascade behind the car: its four states are those of the car alone under
+    every actuator chain (to rounding: towing, the car is integrated in RK4 with the trailers, alone
+    by car_sim.integrate, which takes the exact arc when the steering is still)."""
+    alone = _drive(Vehicle(VehicleConfig(actuators=actuators), (0.0, 0.0, 0.2, 0.0)))
+    towing = _drive(Vehicle(VehicleConfig(actuators=actuators, trailers=(1.0, 0.5)), (0.0, 0.0, 0.2, 0.0)))
     assert len(alone) == 4 and len(towing) == 6
     assert np.allclose(towing[:4], alone, atol=1e-10, rtol=0)
     assert towing[4] != 0.2 and towing[5] != towing[4]
@@ -253,3 +263,16 @@ def test_a_trailer_law_gets_the_full_state_and_is_measured_at_the_last_axle(tmp_
     assert metrics["final_error"]["y"] == pytest.approx(y_n, abs=1e-12)
     assert arrays["x_g"][-1] == pytest.approx(x_n - 1.0, abs=1e-12)
     sys.modules.pop("fake_trailer_law_module", None)
+
+
+def test_a_reversing_run_jackknifes_and_says_so():
+    """Backing straight up with a bent hitch: beta grows like tan(beta/2) ~ exp(|v1| t / d) until the
+    trailers fold (|beta| >= pi/2): the run's guards count it and the metrics say jackknifed."""
+    from car_tools.headless import run_headless
+
+    s = parse_scenario({**TWO, "duration": 6.0, "initial_state": [0.0, 0.0, math.pi, 0.0, math.pi + 0.3, math.pi],
+                        "reference": {"kind": "trajectory", "curve": "line", "direction": "backward"}})
+    result = run_headless(s, None, figures=False)
+    assert result.metrics["trailers"]["jackknifed"]
+    assert result.metrics["trailers"]["max_abs_hitch"][0]["value"] >= math.pi / 2
+    assert result.guards["vehicle_jackknife"]["count"] > 0
