@@ -276,3 +276,18 @@ def test_a_reversing_run_jackknifes_and_says_so():
     assert result.metrics["trailers"]["jackknifed"]
     assert result.metrics["trailers"]["max_abs_hitch"][0]["value"] >= math.pi / 2
     assert result.guards["vehicle_jackknife"]["count"] > 0
+
+
+def test_hitch_joint_states_are_rclpys_own_bytes():
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    v = Vehicle(VehicleConfig(trailers=(1.0, 0.8, 0.6)), (0.0, 0.0, 0.3, 0.1, 0.2, -0.4, 0.0))
+    v.step(DriveCommand(1.0, 0.2), 0.01)
+    m = v.measure()
+    msg = JointState(name=["steering", "rear_wheel", "hitch_1", "hitch_2", "hitch_3"],
+                     position=[m.phi, m.rear_wheel_angle, *m.hitches],
+                     velocity=[m.steering_rate, m.drive_velocity / 0.3, *m.hitch_rates])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1, 500
+    assert WorldWire(wheel_rate_per_speed=1 / 0.3, trailers=3).encode_joint_states(1_000_000_500, m) \
+        == serialize_message(msg)
