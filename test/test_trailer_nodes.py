@@ -78,11 +78,14 @@ def test_controller_drops_joint_states_without_hitches_and_answers_those_with(pr
 def test_visualizer_draws_the_trailers(processes, ros_client):
     from visualization_msgs.msg import MarkerArray
 
+    frames: list[MarkerArray] = []
+    sub = ros_client.node.create_subscription(MarkerArray, "markers", frames.append, 10)
     processes.start_node("visualizer", ["-p", "trailers:=[1.0]", "-p", "use_sim_time:=false"])
+    # the visualizer draws a state once (the simulator re-publishes it unchanged): listen before it comes
+    assert ros_client.spin_until(lambda: sub.get_publisher_count() >= 1, 30.0)
+    ros_client.spin_for(1.0)
     processes.start_node("simulator", ["-p", "trailers:=[1.0]", "-p", "initial_trailer_headings:=[-0.3]",
                                        "-p", "control_period:=0.01"])
-    frames: list[MarkerArray] = []
-    ros_client.node.create_subscription(MarkerArray, "markers", frames.append, 10)
     assert ros_client.spin_until(lambda: any(m.ns == "trailers" for f in frames for m in f.markers), 30.0)
     trailer = [m for f in frames for m in f.markers if m.ns == "trailers"]
     assert {m.id for m in trailer} == {0, 1, 2, 3, 4}
