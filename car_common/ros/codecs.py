@@ -41,6 +41,7 @@ from sensor_msgs.msg import JointState
 
 from car_common.contract import BASE_FRAME, DRIVE_JOINT, ODOM_FRAME, REAR_WHEEL_JOINT, STEERING_JOINT, hitch_joint_names
 from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
+from car_common.hitch_joints import hitch_positions
 from car_common.types import DriveCommand, Measurement, State
 
 NON_FINITE = "non-finite value"
@@ -361,23 +362,6 @@ class WorldWire:
         if command is None:
             return None, 0, "non_finite" if reason == NON_FINITE else "malformed"
         return command, fields.stamp_ns, ""
-
-
-def hitch_positions(joint_names: Sequence[str], joint_positions: Sequence[float], trailers: int
-                    ) -> tuple[tuple[float, ...] | None, str]:
-    """``(beta_1..beta_N, "")``: the ``hitch_1..hitch_N`` positions of a joint state (rad), or
-    ``(None, reason)`` when one is missing or non-finite."""
-    names = list(joint_names)
-    out = []
-    for name in hitch_joint_names(trailers):
-        i = _index(names, name)
-        if i is None or i >= len(joint_positions):
-            return None, f"joint_states has no {name!r} position ({trailers} trailers configured)"
-        beta = float(joint_positions[i])
-        if not math.isfinite(beta):
-            return None, f"non-finite {name}"
-        out.append(beta)
-    return tuple(out), ""
 
 
 class ControlWire:
