@@ -51,7 +51,9 @@ _TYPE_TEXT = {"number": "float", "integer": "int", "string": "str", "choice": "c
 
 
 def _type_text(key: Key) -> str:
-    return f"list[{key.length}]" if key.kind == "vector" else _TYPE_TEXT.get(key.kind, key.kind)
+    if key.kind == "vector":
+        return f"list[{key.length}..{key.max_length}]" if key.max_length else f"list[{key.length}]"
+    return _TYPE_TEXT.get(key.kind, key.kind)
 
 
 def _default_text(key: Key) -> str:
