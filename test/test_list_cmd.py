@@ -14,7 +14,8 @@ def test_rows_cover_every_settable_key():
     assert by_key["duration"][1:3] == ("float", "required")
     assert by_key["control_period"][1:3] == ("float", "0.001")
     assert by_key["vehicle.substeps"][1:3] == ("int", "4")
-    assert by_key["initial_state"][1] == "list[4]"
+    assert by_key["initial_state"][1] == "list[4..9]"   # 4, or 4 + N with N trailers
+    assert by_key["vehicle.trailers"][1] == "list[0..5]"
     assert by_key["vehicle.noise.seed"][2] == "-"  # optional, no value
     assert "rear_drive" in by_key["vehicle.model"][3]  # the choices are named
     assert "dynamic_feedback_linearization" in by_key["strategy.name"][3]
