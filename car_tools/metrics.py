@@ -130,6 +130,27 @@ def reference_states(reference: Any, t: np.ndarray, wheelbase: float) -> dict[st
     return arrays
 
 
+def trailer_reference_states(reference: Any, t: np.ndarray, wheelbase: float,
+                             trailers: Sequence[float]) -> dict[str, np.ndarray]:
+    """For a car towing ``trailers`` whose last axle follows ``reference``: the last axle's reference
+    ``(x_d, y_d, theta_d)`` (theta_d the last trailer's heading), the car's ``phi_d`` and feedforward
+    ``(v_d1, v_d2)``, from the flatness reference of a car with trailers ((21)-(24) generalised,
+    :func:`car_control.reference.trailer_flat.trailer_reference`) at each time of ``t`` (s)."""
+    from car_control.reference.derivatives import output_derivatives
+    from car_control.reference.trailer_flat import trailer_reference
+
+    order = len(trailers) + 3
+    rows = []
+    for ti in t.tolist():
+        xs, ys, direction = output_derivatives(reference, ti, order)
+        r = trailer_reference(xs, ys, direction, wheelbase, trailers)
+        rows.append((xs[0], ys[0], r.state[-1], r.state[3], r.v1, r.v2))
+    table = np.asarray(rows, dtype=float).reshape(len(rows), 6)
+    out = {k: table[:, i] for i, k in enumerate(("x", "y", "theta", "phi", "v1", "v2"))}
+    out["theta"] = np.unwrap(out["theta"])
+    return out
+
+
 def tracking_errors(arrays: Mapping[str, np.ndarray], ref: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Errors reference minus actual (x~ = x_d - x), heading error wrapped, and the cartesian norm."""
     ex = ref["x"] - arrays["x"]
@@ -301,20 +322,21 @@ def _goal_pose(reference: Any) -> tuple[float, float, float]:
     return (reference.x, reference.y, reference.theta) if hasattr(reference, "theta") else tuple(reference)
 
 
-def _analyse_trajectory(arrays: Mapping[str, np.ndarray], reference: Any, wheelbase: float
-                        ) -> tuple[dict[str, Any], dict[str, Any]]:
-    ref = reference_states(reference, arrays["t"], wheelbase)
+def _analyse_trajectory(arrays: Mapping[str, np.ndarray], reference: Any, wheelbase: float,
+                        trailers: Sequence[float] = ()) -> tuple[dict[str, Any], dict[str, Any]]:
+    ref = (trailer_reference_states(reference, arrays["t"], wheelbase, trailers) if trailers
+           else reference_states(reference, arrays["t"], wheelbase))
     return trajectory_metrics(arrays, ref), {"ref_states": ref, "err": tracking_errors(arrays, ref)}
 
 
-def _analyse_goal(arrays: Mapping[str, np.ndarray], reference: Any, wheelbase: float
-                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+def _analyse_goal(arrays: Mapping[str, np.ndarray], reference: Any, wheelbase: float,
+                  trailers: Sequence[float] = ()) -> tuple[dict[str, Any], dict[str, Any]]:
     goal = _goal_pose(reference)
     return goal_metrics(arrays, goal), {"goal": goal, "err": goal_errors(arrays, goal)}
 
 
-def _analyse_path(arrays: Mapping[str, np.ndarray], reference: Any, wheelbase: float
-                  ) -> tuple[dict[str, Any], dict[str, Any]]:
+def _analyse_path(arrays: Mapping[str, np.ndarray], reference: Any, wheelbase: float,
+                  trailers: Sequence[float] = ()) -> tuple[dict[str, Any], dict[str, Any]]:
     e = path_errors(arrays, reference)
     return path_metrics(arrays, reference, errors=e), {"err": e, "path_xy": path_xy(reference)}
 
@@ -347,12 +369,12 @@ def _summary_path(metrics: Mapping[str, Any]) -> str:
 class KindMetrics:
     """What the tools derive from a run with one kind of reference.
 
-    ``analyse(arrays, reference, wheelbase)``: ``(metrics, figure inputs)``, the metrics carrying
+    ``analyse(arrays, reference, wheelbase, trailers)``: ``(metrics, figure inputs)``, the metrics carrying
     ``kind``, the figure inputs those :func:`car_tools.figures.write_figures` takes (``ref_states``,
     ``err``, ``goal``, ``path_xy``); ``summary(metrics)``: one line for the terminal.
     """
 
-    analyse: Callable[[Mapping[str, np.ndarray], Any, float], tuple[dict[str, Any], dict[str, Any]]]
+    analyse: Callable[[Mapping[str, np.ndarray], Any, float, Sequence[float]], tuple[dict[str, Any], dict[str, Any]]]
     summary: Callable[[Mapping[str, Any]], str]
 
 
@@ -365,11 +387,14 @@ KIND_METRICS: Mapping[ReferenceKind, KindMetrics] = MappingProxyType({
 
 
 def analyse_run(arrays: Mapping[str, np.ndarray], kind: Any, reference: Any, wheelbase: float,
-                steered_point: str = "rear_axle") -> tuple[dict[str, Any], dict[str, Any]]:
+                steered_point: str = "rear_axle", trailers: Sequence[float] = ()
+                ) -> tuple[dict[str, Any], dict[str, Any]]:
     """``(metrics, figure inputs)`` of a run with a ``kind`` reference: the metrics JSON-friendly
     (with the run's duration and rows), the figure inputs with ``kind`` and ``wheelbase``. A path
     is measured at the strategy's ``steered_point`` (the front axle for Stanley: its rear axle runs
-    inside a circle by design), named in the metrics."""
+    inside a circle by design), named in the metrics. ``trailers`` (d_1..d_N, m): the arrays are
+    the last axle's (:func:`car_tools.steered_point.at_last_axle`) and a trajectory's reference
+    states are those of :func:`trailer_reference_states`."""
     kind = reference_kind(kind)
     t = arrays["t"]
     common = {"duration": float(t[-1] - t[0]) if t.size else 0.0, "rows": int(t.size)}
@@ -378,7 +403,7 @@ def analyse_run(arrays: Mapping[str, np.ndarray], kind: Any, reference: Any, whe
         if steered_point != "rear_axle":
             x, y = steered_xy(arrays["x"], arrays["y"], arrays["theta"], wheelbase, steered_point)
             arrays = {**arrays, "x": x, "y": y}
-    m, plot = KIND_METRICS[kind].analyse(arrays, reference, wheelbase)
+    m, plot = KIND_METRICS[kind].analyse(arrays, reference, wheelbase, tuple(trailers))
     return json_safe({**common, **m}), {"kind": kind, "wheelbase": wheelbase, **plot}
 
 

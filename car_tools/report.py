@@ -128,7 +128,8 @@ def analyse(arrays: Mapping[str, np.ndarray], scenario: Any, reference: Any
                                       "rear_axle" if point == LAST_TRAILER_AXLE else point)
     else:
         metrics, plot = M.analyse_run(measured, scenario.reference.kind, reference, scenario.vehicle.wheelbase,
-                                      steered_point="rear_axle" if point == LAST_TRAILER_AXLE else point)
+                                      steered_point="rear_axle" if point == LAST_TRAILER_AXLE else point,
+                                      trailers=trailers if point == LAST_TRAILER_AXLE else ())
     if point == LAST_TRAILER_AXLE:
         metrics["steered_point"] = point
     if trailers:

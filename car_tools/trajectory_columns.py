@@ -8,8 +8,9 @@ without trailers there are none, and the file is as before. Then, per kind of re
 arrays the analysis already computed (:mod:`car_tools.metrics`), so writing them costs no second pass
 (for a strategy whose ``steered_point`` is ``last_trailer_axle`` the "actual" pose in every error
 below, and the reference pose ``x_d, y_d, theta_d``, are the last trailer's axle midpoint and
-heading, :func:`car_tools.steered_point.at_last_axle`; ``phi_d, v1_d, v2_d`` are then those of a car
-whose rear axle drives the reference curve, not of the towing car):
+heading, :func:`car_tools.steered_point.at_last_axle`; ``phi_d, v1_d, v2_d`` are then the towing
+car's, from the flatness reference of the car with trailers,
+:func:`car_tools.metrics.trailer_reference_states`):
 
 - trajectory: the reference car state of (21)-(24) ``x_d, y_d`` (m), ``theta_d, phi_d`` (rad),
   the feedforward ``v1_d`` (m/s), ``v2_d`` (rad/s), and the errors reference minus actual
