@@ -12,7 +12,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
+from car_common.bounds import DEFAULT_BOUNDS, state_problem
 from car_control.chained_general import repeated_pole_gains
 from car_control.reference.kinds import build_reference
 from car_control.reference.path import PathSequence
@@ -160,3 +163,30 @@ def test_guards_and_gains():
     with pytest.raises(ValueError, match=r"trailer_input_scaling_path_following\.pole must be"):
         make_strategy(NAME, 1.0, {"pole": -1.0}, (1.0,))
     assert law.steered_point == "last_trailer_axle" and law.uses_trailers
+
+
+_sane = st.tuples(st.floats(-5.0, 5.0), st.floats(-5.0, 5.0), st.floats(-7.0, 7.0), st.floats(-1.4, 1.4),
+                  st.floats(-1.4, 1.4))
+_wild = st.tuples(st.floats(allow_nan=True, allow_infinity=True), st.floats(-5.0, 5.0), st.floats(-7.0, 7.0),
+                  st.sampled_from([0.0, 1.5708, 3.0, math.nan]), st.floats(-3.0, 3.0))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(speed=st.sampled_from([1.0, -0.7]), which=st.sampled_from(["circle", "line"]),
+       run=st.lists(st.tuples(st.floats(1e-3, 0.5), st.one_of(_sane, _sane, _wild)), min_size=1, max_size=15))
+def test_every_command_on_a_circle_or_a_line_is_finite_within_the_bounds(speed, which, run):
+    """The shared fuzz (test_fuzz_strategies) for the paths this law accepts: (car state, hitch angle)."""
+    ref = _FUZZ_PATHS[which]
+    law = make_strategy(NAME, 0.5, {"path_speed": speed}, (0.3,))
+    t = 0.0
+    for dt, (x, y, theta, phi, beta) in run:
+        t += dt
+        state = (x, y, theta, phi, theta - beta)
+        out = law.safe_command(t, state, ref)
+        assert math.isfinite(out.drive_velocity) and math.isfinite(out.steering_rate)
+        assert abs(out.drive_velocity) <= DEFAULT_BOUNDS.max_speed
+        assert abs(out.steering_rate) <= DEFAULT_BOUNDS.max_steering_rate
+        assert out.refused == state_problem(DEFAULT_BOUNDS, *state[:4])
+
+
+_FUZZ_PATHS = {"circle": path("circle", {"radius": 2.0}), "line": path("line", {"speed": 1.0})}

@@ -72,7 +72,7 @@ from car_control.trailer_chained import (
 
 @dataclass(frozen=True)
 class TrailerInputScalingGains:
-    path_speed: float = gain(0.5, "u1: desired speed of the last axle's projection along the path, m/s "
+    path_speed: float = gain(1.0, "u1: desired speed of the last axle's projection along the path, m/s "
                              "(negative: backwards along it, the car reversing)", nonzero=True, unit="m/s")
     pole: float = gain(1.0, "all n - 1 poles of the arc-length dynamics (57) at -pole, 1/m of path "
                        "(k_i = C(n-1, i-1) pole^(n-i))", minimum=0.0, exclusive_minimum=True, unit="1/m")
