@@ -190,3 +190,14 @@ def test_every_command_on_a_circle_or_a_line_is_finite_within_the_bounds(speed, 
 
 
 _FUZZ_PATHS = {"circle": path("circle", {"radius": 2.0}), "line": path("line", {"speed": 1.0})}
+
+
+def test_two_trailers_follow_the_circle_too():
+    lengths = (1.0, 1.0)
+    law = make_strategy(NAME, 1.0, {"path_speed": 1.0}, lengths)
+    assert law.k == (1.0, 5.0, 10.0, 10.0, 5.0)     # five poles at -1/m
+    run = trailer_closed_loop(law, 1.0, lengths, (2.0, -0.5, 0.0, 0.0, 0.0, 0.0), path("circle", CIRCLE), 25.0, 0.01)
+    d = circle_offset(run, lengths)
+    print("\n" + report("two trailers on the circle, from 0.5 m outside", run, d, lengths))
+    assert abs(d[0]) == pytest.approx(0.5) and abs(d[-1]) < 1e-3
+    assert run.max_hitch(lengths) < 1.2 and run.guard_counts() == {}

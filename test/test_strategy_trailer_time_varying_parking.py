@@ -156,3 +156,19 @@ def test_the_goal_frame_is_the_goal_pose():
         oa, ob = a.command(t, local, Goal()), b.command(t, world, goal)
         assert oa.drive_velocity == pytest.approx(ob.drive_velocity, abs=1e-12)
         assert oa.steering_rate == pytest.approx(ob.steering_rate, abs=1e-12)
+
+
+def test_two_trailers_park_too():
+    """n = 6 (the recursion (84) for six states, G = kappa |X2|^(1/8)): from the same sideways start
+    with lambda_2..6 = 8 the last axle ends within 5 cm and 0.05 rad (4 mm measured)."""
+    lengths = (1.0, 1.0)
+    law = make_strategy(NAME, 1.0, {"lambdas": [8.0] * 5}, lengths)
+    run = trailer_closed_loop(law, 1.0, lengths, (2.0, 1.0, 0.0, 0.0, 0.0, 0.0), Goal(), 60.0, 0.01)
+    poses = run.last_axle_poses(lengths)
+    position, heading = np.hypot(poses[:, 0], poses[:, 1]), np.abs(poses[:, 2])
+    print(f"\ntwo trailers, last axle from (0, 1): final {position[-1]:.1e} m, {heading[-1]:.1e} rad; within 5 cm "
+          f"and 0.05 rad from t = {first_time_within(run.t, np.maximum(position, heading) / 0.05, 1.0):.1f} s; "
+          f"peak |v1| {np.abs(run.v1).max():.2f} m/s, |v2| {np.abs(run.v2).max():.2f} rad/s, "
+          f"max |beta| {run.max_hitch(lengths):.3f} rad; guards {run.guard_counts()}")
+    assert position[-1] < 0.05 and heading[-1] < 0.05
+    assert run.max_hitch(lengths) < law.gains.hitch_limit and run.guard_counts() == {}
