@@ -22,11 +22,14 @@ path, its sign the direction (negative: backwards along the path's sample order)
 from :func:`car_control.trailer_chained.vehicle_inputs`.
 
 Direction of travel: the chained closed loop above is the same linear system in sigma for either
-sign of u1, so in chained coordinates reversing is no worse. It is the map back to the vehicle that
-differs: driven backwards, the hitch angles of open-loop motion grow (jackknife), so the feedback has
-to hold them against that instability and the region of starts that stay inside the chained domain
-(|beta_i| < pi/2) shrinks. ``path_speed < 0`` is therefore accepted only with the hitch-angle guard
-(``hitch_limit``) and the chained-domain stop active, and the README reports what was measured.
+sign of u1, and the chained state is the whole state (n = N + 4), so reversing (u1 < 0, the car
+pushing the trailers) is stabilised by the same feedback: it is accepted, not refused. What makes
+reversing dangerous is the open loop -- hitch angles grow unless corrected (jackknife) -- so the
+feedback has to act all the time; the hitch-angle guard (``hitch_limit``) and the chained-domain
+stop stay active. Measured (one trailer, the circle of ``trailer1_path_circle``, 30 s): forwards and
+backwards both reach |d| < 1 mm after 13.6 s with a peak hitch angle of 0.38 rad (ideal vehicle);
+with the realistic profile (steering limits and lag, command delay, odometry noise) both end about
+2 cm off (2.3 cm RMS over the last 10 s forwards, the car's own law on its circle 1.9 cm).
 
 Paths accepted (a path reference reaches a strategy as a sampled path,
 :class:`car_control.reference.path.SampledPath`): a circle (every node within ``path_tolerance`` of the
