@@ -61,7 +61,13 @@ def test_trailer1_park_ends_within_5_cm_and_0_05_rad_without_jackknifing():
     changes = np.nonzero(k[1:] != k[:-1])[0] + 1
     for i in changes:
         assert abs(run.t[i] / period - round(run.t[i] / period)) < 1e-6, run.t[i]
-    assert np.count_nonzero(np.sign(k[changes]) != np.sign(k[changes - 1])) >= 3   # reversals
+    reversals = changes[np.sign(k[changes]) != np.sign(k[changes - 1])]
+    assert len(reversals) >= 3
+    # ... where the references (83) ask for x2 = .. = x4 = 0: the manoeuvre reverses with the trailer in line
+    hitch_at_reversals = np.abs(run.states[reversals, 2] - run.states[reversals, 4])
+    print(f"{len(reversals)} reversals, at t = {', '.join(f'{run.t[i]:.0f}' for i in reversals)} s; "
+          f"largest |beta| there {hitch_at_reversals.max():.1e} rad")
+    assert hitch_at_reversals.max() < 0.01
 
 
 def test_the_law_stabilises_the_pure_2_5_chained_form():

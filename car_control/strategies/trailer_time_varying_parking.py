@@ -25,7 +25,8 @@ a 5-state chain whose x2 carries 1/(l d cos^3 beta cos^4 theta_1) a slow tail me
 (ii) ``f(t_h) = 0`` with every ``x_i^d`` a multiple of ``f^2`` (83): u1, hence the last axle's speed,
 can change sign only when f = 0, where the references ask x2 = .. = x_{n-1} = 0, i.e. the manoeuvre
 reverses with the trailers straight in line (small hitch angles) -- the configuration from which a
-reversal is least prone to jackknife; (iii) between samples u1 is open loop and bounded by K, so
+reversal is least prone to jackknife (measured in ``trailer1_park``: |beta| <= 9.3e-5 rad at its nine
+reversals); (iii) between samples u1 is open loop and bounded by K, so
 the drive speed is bounded by ``K / (cos theta_N prod cos beta_i)``.
 
 Guards (reported as the car's laws report them, in ``guard``):
