@@ -16,12 +16,16 @@ angle and the steering angle zero. On it runs the backstepping stabiliser (85)-(
 
 Which time-varying stabiliser, and why this one. The chapter gives two, both "globally defined on
 chained-form representations" of any dimension: Samson's smooth law (Sect. 4.1, Proposition 3,
-(60)-(67)) and this nonsmooth one (Sect. 4.2, Propositions 4-5, stated for the general (76)). This
-one is chosen because (i) its construction is already n-generic: the recursion (84) and the gain
-(88) are written for any n, and Proposition 5 gives K-exponential stability of X = 0 for any n,
-where the smooth law's skew-symmetric coordinates (60)-(62) and its heat function have to be
-re-derived and retuned for each n and converge slower than exponentially (Sect. 4.3, (91)); with
-a 5-state chain whose x2 carries 1/(l d cos^3 beta cos^4 theta_1) a slow tail means a long run;
+(60)-(67)) and this nonsmooth one (Sect. 4.2, Propositions 4-5, stated for the general (76)). Both
+generalise: the smooth one through the skew-symmetric coordinates (60)-(62) and V of (64) written
+for any n, this one through the recursion (84) and the gain (88). This one is chosen because
+(i) its convergence is K-exponential for any n (Proposition 5), where the smooth law's cannot be
+exponential (Sect. 4.3, (91): the chapter's own car runs end 0.24 m off after 60 s, README), and a
+(2, 5) chain whose x2 carries 1/(l d cos^3 beta cos^4 theta_1) only makes that tail longer; its
+tuning is K, w, kappa and the n - 1 lambdas (all equal here), where the smooth law's heat function
+(71) needs n - 1 amplitudes and distinct frequencies on top of its own gains; and the n-generic
+construction already exists (:class:`~car_control.strategies.nonsmooth_time_varying.BacksteppingLaw`,
+tested against the chapter's n = 4 formulas), so nothing new is derived here;
 (ii) ``f(t_h) = 0`` with every ``x_i^d`` a multiple of ``f^2`` (83): u1, hence the last axle's speed,
 can change sign only when f = 0, where the references ask x2 = .. = x_{n-1} = 0, i.e. the manoeuvre
 reverses with the trailers straight in line (small hitch angles) -- the configuration from which a
