@@ -15,13 +15,14 @@ from car_tools.scenario import load_scenario
 
 TRACKING = ("trailer1_track_eight", "trailer2_track_circle")
 PARKING = ("trailer1_park",)
+PATH = ("trailer1_path_circle",)
 
 
 @pytest.fixture(scope="module")
 def headless_runs(tmp_path_factory):
     """Each scenario's headless run, once: (scenario, metrics, output folder)."""
     out = {}
-    for name in TRACKING + PARKING:
+    for name in TRACKING + PARKING + PATH:
         scenario = load_scenario(name)
         folder = tmp_path_factory.mktemp(name)
         out[name] = (scenario, run_headless(scenario, folder, figures=False).metrics, folder)
@@ -54,9 +55,19 @@ def test_the_last_trailer_parks_within_5_cm_and_0_05_rad(name, headless_runs):
     assert not metrics["trailers"]["jackknifed"]
 
 
+@pytest.mark.parametrize("name", PATH)
+def test_the_last_trailer_follows_its_path_within_1_mm(name, headless_runs):
+    scenario, metrics, _ = headless_runs[name]
+    assert scenario.strategy.name == "trailer_input_scaling_path_following"
+    assert metrics["steered_point"] == "last_trailer_axle"
+    assert abs(metrics["final_distance"]) < 1e-3, metrics["final_distance"]
+    assert max(_hitch_peaks(metrics)) < math.pi / 2
+    assert not metrics["trailers"]["jackknifed"]
+
+
 @pytest.mark.ros
-@pytest.mark.slow  # three ROS runs of 30-60 sim s at 100 Hz: about a minute on a loaded machine
-@pytest.mark.parametrize("name", TRACKING + PARKING)
+@pytest.mark.slow  # four ROS runs of 30-60 sim s at 100 Hz: about a minute and a half on a loaded machine
+@pytest.mark.parametrize("name", TRACKING + PARKING + PATH)
 def test_ros_run_equals_the_headless_run_byte_for_byte(name, headless_runs, tmp_path, ros_domain_id):
     scenario, _, folder = headless_runs[name]
     args = argparse.Namespace(mode="lockstep", domain_id=ros_domain_id, no_figures=True, quiet=True, timeout=900,
