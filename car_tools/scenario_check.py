@@ -133,7 +133,7 @@ def check_scenario_data(data: Any) -> dict[str, Any]:
     _check_reference(clean["reference"], data["reference"])
     _check_strategy(clean["strategy"], clean["reference"]["kind"],
                     clean["strategy"].get("wheelbase", clean["vehicle"]["wheelbase"]),
-                    tuple(clean["vehicle"].get("trailers", ())))
+                    tuple(clean["vehicle"].get("trailers", ())), clean["reference"].get("curve"))
     return clean
 
 
@@ -185,22 +185,26 @@ _STRATEGY_OK_MAX = 256
 
 
 def _check_strategy(strat: dict[str, Any], reference_kind: ReferenceKind, wheelbase: float,
-                    trailers: tuple[float, ...] = ()) -> None:
+                    trailers: tuple[float, ...] = (), curve: str | None = None) -> None:
     import json
 
-    key = json.dumps([strat["name"], strat["gains"], wheelbase, str(reference_kind), list(trailers)],
+    key = json.dumps([strat["name"], strat["gains"], wheelbase, str(reference_kind), list(trailers), curve],
                      sort_keys=True, default=repr)
     if key in _STRATEGY_OK:
         return
-    _check_strategy_once(strat, reference_kind, wheelbase, trailers)
+    _check_strategy_once(strat, reference_kind, wheelbase, trailers, curve)
     if len(_STRATEGY_OK) >= _STRATEGY_OK_MAX:
         _STRATEGY_OK.clear()
     _STRATEGY_OK[key] = None
 
 
 def _check_strategy_once(strat: dict[str, Any], reference_kind: ReferenceKind, wheelbase: float,
-                         trailers: tuple[float, ...] = ()) -> None:
+                         trailers: tuple[float, ...] = (), curve: str | None = None) -> None:
     from car_control.strategies import make_strategy, strategy_class
+    accepted = getattr(strategy_class(strat["name"]), "accepted_curves", ())
+    if accepted and curve and curve not in accepted:
+        raise ValueError(f"strategy {strat['name']} follows reference.curve {' or '.join(accepted)} only, "
+                         f"the scenario gives {curve}")
     if getattr(strategy_class(strat["name"]), "uses_trailers", False) and not trailers:
         raise ValueError(f"scenario: strategy {strat['name']} controls a car towing trailers: give "
                          "vehicle.trailers (1 to 5 lengths, m)")

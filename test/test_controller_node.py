@@ -376,7 +376,8 @@ def test_every_strategy_params_file_loads(client, processes):
     args = []
     for f in files:
         args += ["--params-file", str(f)]
-    processes.start_node("controller", args)
+    # The last file names a law of a car towing trailers (trailer_* sort last): give it one.
+    processes.start_node("controller", args + ["-p", "trailers:=[1.0]"])
     names = ["strategy"] + [f"{n}.{f.name}" for n in BUILTIN_STRATEGIES
                             for f in dataclasses.fields(strategy_class(n).Gains)]
     values = get_parameters(client, names)

@@ -48,6 +48,14 @@ def full_state(name: str, state: tuple, hitch: float) -> tuple:
     return (*state, state[2] - hitch) if strategy_class(name).uses_trailers else state
 
 
+def reference_of(name: str, index: int):
+    """Reference ``index`` of the strategy's kind, among the curves it accepts (``accepted_curves``)."""
+    kind = kind_of(name)
+    accepted = strategy_class(name).accepted_curves
+    options = [i for i, (curve, _) in enumerate(REFERENCES[kind]) if not accepted or not curve or curve in accepted]
+    return reference(kind, options[index % len(options)])
+
+
 def kind_of(name: str) -> str:
     kind = law(name).reference_kind
     return getattr(kind, "value", kind)
@@ -78,7 +86,7 @@ def within(out, bounds: Bounds) -> bool:
 @given(t0=st.floats(0.0, 30.0), ref=st.integers(0, 1), run=steps)
 def test_every_command_is_finite_and_within_the_bounds(name, t0, ref, run):
     strategy = law(name)
-    r = reference(kind_of(name), ref)
+    r = reference_of(name, ref)
     t = t0
     refused_before = False
     for dt, state, beta in run:
@@ -103,5 +111,5 @@ def test_every_command_is_finite_and_within_the_bounds(name, t0, ref, run):
     Bounds, max_speed=st.floats(0.01, 1e3), max_steering_rate=st.floats(0.01, 1e4),
     max_steering_angle=st.floats(1.41, 1.5707), workspace=st.floats(6.0, 1e7)))
 def test_tighter_bounds_are_respected_too(name, t, state, beta, bounds):
-    out = law(name).safe_command(t, full_state(name, state, beta), reference(kind_of(name), 0), bounds)
+    out = law(name).safe_command(t, full_state(name, state, beta), reference_of(name, 0), bounds)
     assert within(out, bounds) and out.refused == ""

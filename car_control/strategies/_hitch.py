@@ -23,7 +23,7 @@ def hitch_limit_gain(default: float = DEFAULT_HITCH_LIMIT) -> Any:
     """The ``hitch_limit`` gain field every trailer strategy declares (rad, valid (0, pi/2))."""
     return gain(default, "hitch-angle limit: a command that would grow some |beta_i| >= this is "
                 "replaced by a stop (guard hitch_limit), rad", minimum=0.0, maximum=0.5 * math.pi,
-                exclusive_minimum=True, unit="rad")
+                exclusive_minimum=True, exclusive_maximum=True, unit="rad")
 
 
 def heading_rates(state: Sequence[float], wheelbase: float, trailer_lengths: Sequence[float],

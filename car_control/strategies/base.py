@@ -38,8 +38,8 @@ TrailerState = tuple[float, ...]
 
 
 def gain(default: float | Sequence[float], doc: str, *, minimum: float = -math.inf,
-         maximum: float = math.inf, exclusive_minimum: bool = False, nonzero: bool = False,
-         length: int | None = None, integer: bool = False, unit: str = "") -> Any:
+         maximum: float = math.inf, exclusive_minimum: bool = False, exclusive_maximum: bool = False,
+         nonzero: bool = False, length: int | None = None, integer: bool = False, unit: str = "") -> Any:
     """Declare a numeric gain (a scalar, or a list when ``default`` is a list) with its valid range:
     a dataclass field whose metadata holds the gain's :class:`car_common.parameters.Spec`."""
     if isinstance(default, (list, tuple)):
@@ -49,7 +49,8 @@ def gain(default: float | Sequence[float], doc: str, *, minimum: float = -math.i
         value, kind = default, (INT if integer else FLOAT)
         declared = int(default) if integer else float(default)
     spec = Spec("", declared, doc, unit=unit, type=kind, minimum=minimum,
-                maximum=maximum, exclusive_minimum=exclusive_minimum, nonzero=nonzero, length=length,
+                maximum=maximum, exclusive_minimum=exclusive_minimum, exclusive_maximum=exclusive_maximum,
+                nonzero=nonzero, length=length,
                 read_only=False)
     return field(default=value, metadata={"spec": spec, "doc": doc})
 
@@ -128,6 +129,9 @@ class Strategy(ABC):
     #: ``(x, y, theta, phi, theta_1..theta_N)``, and need ``trailers`` (N >= 1). The car's own laws
     #: get ``(x, y, theta, phi)`` also when the car tows trailers (which then just follow).
     uses_trailers: ClassVar[bool] = False
+    #: The reference curves (``reference.curve``) the law can follow; empty: any. Scenario files
+    #: naming another curve are refused when they are checked.
+    accepted_curves: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, wheelbase: float, gains: Mapping[str, Any] | None = None,
                  trailers: Sequence[float] = ()):

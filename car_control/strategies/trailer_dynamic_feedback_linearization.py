@@ -90,6 +90,7 @@ class TrailerDynamicFeedbackLinearization(Strategy):
     name = "trailer_dynamic_feedback_linearization"
     Gains = Gains
     _reference_kind = ReferenceKind.TRAJECTORY
+    accepted_curves = ("line", "circle", "sinusoid", "eight")  # exact derivatives of any order
     steered_point = "last_trailer_axle"
     uses_trailers = True
 

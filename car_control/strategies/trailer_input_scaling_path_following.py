@@ -139,6 +139,7 @@ class TrailerInputScalingPathFollowing(Strategy):
     name = "trailer_input_scaling_path_following"
     Gains = TrailerInputScalingGains
     _reference_kind = ReferenceKind.PATH
+    accepted_curves = ("circle", "line")
     steered_point = "last_trailer_axle"
     uses_trailers = True
 
