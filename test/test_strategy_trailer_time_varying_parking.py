@@ -16,7 +16,7 @@ import yaml
 from car_control.chained_general import integrate_chained
 from car_control.reference.types import Goal
 from car_control.strategies import make_strategy
-from car_control.strategies._hitch import heading_rates
+from car_control.strategies._hitch import RECOVERY_SPEED, RECOVERY_STEERING_GAIN, heading_rates
 from car_control.strategies.nonsmooth_time_varying import sampled_gain
 from car_control.trailer_chained import GoalFrame, chained_point
 from trailer_loop_helpers import first_time_within, trailer_closed_loop
@@ -116,17 +116,18 @@ def test_outside_the_chained_domain_it_stops_and_says_why():
         assert out.guard == "chained_domain" and out.diagnostics["chained_problem"] == problem
 
 
-def test_the_hitch_limit_stops_a_command_that_would_grow_the_hitch_angle():
+def test_the_hitch_limit_replaces_a_command_that_would_grow_the_hitch_angle_by_a_recovery():
     stopped = passed = 0
     for state in ((1.5, 1.2, 0.6, 0.3, 0.1), (-2.0, 0.5, 0.5, 0.0, 0.0), (-2.0, 0.5, -0.5, 0.0, 0.0)):
         beta = state[2] - state[4]   # +-0.5 rad
         free = make_strategy(NAME, 1.0, {"hitch_limit": 1.5}, (1.0,))      # k is sampled per state
-        guarded = make_strategy(NAME, 1.0, {"hitch_limit": 0.4}, (1.0,))
         for t in np.arange(0.5, 6.0, 0.25):
+            guarded = make_strategy(NAME, 1.0, {"hitch_limit": 0.4}, (1.0,))  # fresh: no recovery under way
             a, b = free.command(t, state, Goal()), guarded.command(t, state, Goal())
             rates = heading_rates(state, 1.0, (1.0,), a.drive_velocity)
             if beta * (rates[0] - rates[1]) > 0:
-                assert (b.drive_velocity, b.steering_rate, b.guard) == (0.0, 0.0, "hitch_limit")
+                assert (b.drive_velocity, b.steering_rate, b.guard) == \
+                    (RECOVERY_SPEED, -RECOVERY_STEERING_GAIN * state[3], "hitch_limit")
                 stopped += 1
             else:
                 assert (b.drive_velocity, b.steering_rate) == (a.drive_velocity, a.steering_rate) and b.guard == ""

@@ -7,7 +7,7 @@ import pytest
 from car_common.trailer_geometry import last_axle
 from car_control.chained import car_inputs_to_chained, chained_inputs_to_car, to_chained
 from car_control.series import Series
-from car_control.strategies._hitch import hitch_guard
+from car_control.strategies._hitch import RECOVERY_SPEED, RECOVERY_STEERING_GAIN, HitchGuard, hitch_guard
 from car_control.trailer_chained import (
     ChainedDomainError,
     CirclePathFrame,
@@ -171,3 +171,32 @@ def test_hitch_guard_stops_only_a_growing_hitch_angle():
     for bad in (0.0, math.pi / 2, -1.0, math.nan):
         with pytest.raises(ValueError, match="hitch_limit"):
             hitch_guard(state, ell, lengths, bad, 1.0, 0.0)
+
+
+def test_hitch_guard_recovers_forward_and_releases_below_the_limit():
+    """HitchGuard: at the limit a growing command becomes the recovery (forward, steering straightened)
+    and stays so until every |beta_i| is RELEASE_MARGIN below the limit; then the law's command passes;
+    the recovery straightens the trailer in the model (car_sim.trailers) and so ends."""
+    from car_sim.trailers import trailer_rk4
+
+    ell, lengths = 1.0, (1.0,)
+    guard = HitchGuard(1.2)
+    state = (0.0, 0.0, 1.3, 1.2, 0.0)                        # beta_1 = 1.3, the car turning hard left
+    assert guard.apply(state, ell, lengths, -1.0, 0.0) == (-1.0, 0.0, "")   # reversing shrinks it here
+    law = (1.0, 0.0)                                         # forward grows it
+    out = guard.apply(state, ell, lengths, *law)
+    assert out == (RECOVERY_SPEED, -RECOVERY_STEERING_GAIN * 1.2, "hitch_limit") and guard.active
+    # below the limit but within the release margin: still recovering, whatever the law asks
+    assert guard.apply((0.0, 0.0, 1.15, 0.2, 0.0), ell, lengths, -1.0, 0.0)[2] == "hitch_limit"
+    # the recovery itself brings beta_1 down and ends
+    steps = 0
+    while guard.active:
+        v1, v2, _ = guard.apply(state, ell, lengths, *law)
+        state = trailer_rk4(state, v1, v2, ell, lengths, 0.01)
+        steps += 1
+        assert steps < 5000
+    assert abs(state[2] - state[4]) <= 1.1 + 1e-12
+    assert guard.apply(state, ell, lengths, 0.3, 0.1) == (0.3, 0.1, "")
+    assert guard.recoveries == 1
+    with pytest.raises(ValueError, match="hitch_limit"):
+        HitchGuard(math.pi / 2)

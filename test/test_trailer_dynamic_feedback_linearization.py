@@ -117,10 +117,13 @@ def test_guards_and_refusals():
                                                         make_curve("line", {"heading": 0.0}))
     assert (out.drive_velocity, out.steering_rate, out.guard) == (0.0, 0.0, "chained_domain")
     assert out.diagnostics["chained_problem"] == "hitch_1"
-    # the hitch limit: a low limit on the eight is reached, reported, and never exceeded by much
+    # the hitch limit below the eight's own peak hitch angle (0.63 rad): reached, reported, recovered
+    # from (forward, steering straightened), never exceeded by much, and the tracking resumes (a plain
+    # stop would freeze the train at the limit for good: 0.8 m off at the end)
     lengths = (0.15,)
     curve = make_curve("eight", {"size": 1.0, "angular_frequency": 0.5})
-    _, _, _, stats = closed_loop(lengths, curve, curve, start_state(curve, lengths, 0.0, 0.0), 6.0,
-                                 {"hitch_limit": 0.4})
+    _, _, _, stats = closed_loop(lengths, curve, curve, start_state(curve, lengths, 0.0, 0.0), 20.0,
+                                 {"hitch_limit": 0.5})
     assert "hitch_limit" in stats["guards"]
-    assert stats["peak_beta"] < 0.45
+    assert stats["peak_beta"] < 0.6
+    assert stats["final_error"] < 0.01

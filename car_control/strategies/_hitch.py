@@ -7,6 +7,14 @@ command would make ``|beta_i|`` grow, i.e. ``beta_i * beta_i' > 0`` with ``beta_
 theta_i'`` from the model (:func:`car_sim.trailers.trailer_dynamics`-equivalent rates, computed
 here so ``car_control`` does not import ``car_sim``), the command becomes a stop, reported as guard
 ``hitch_limit``.
+
+A stop alone never ends (the state does not change, so the law asks for the same command again):
+:class:`HitchGuard`, which every trailer law holds, recovers instead. Once the limit is hit it drives
+forward, the direction in which on-axle trailers straighten (``beta_i' = -(v/d_i) sin(beta_i)`` for a
+straight car), at :data:`RECOVERY_SPEED` with the steering brought back to zero
+(``v2 = -RECOVERY_STEERING_GAIN phi``), until every ``|beta_i|`` is :data:`RELEASE_MARGIN` below the
+limit (at most half the limit); then the law has the wheels again. Guard ``hitch_limit`` on every
+step of a recovery.
 """
 from __future__ import annotations
 
@@ -17,12 +25,18 @@ from car_control.strategies.base import gain
 
 #: Default hitch-angle limit (rad) of every trailer strategy.
 DEFAULT_HITCH_LIMIT = 1.2
+#: Recovery from the hitch limit: forward speed (m/s), steering gain (1/s) and how far below the limit
+#: every hitch angle must be before the law takes over again (rad).
+RECOVERY_SPEED = 0.2
+RECOVERY_STEERING_GAIN = 5.0
+RELEASE_MARGIN = 0.1
 
 
 def hitch_limit_gain(default: float = DEFAULT_HITCH_LIMIT) -> Any:
     """The ``hitch_limit`` gain field every trailer strategy declares (rad, valid (0, pi/2))."""
-    return gain(default, "hitch-angle limit: a command that would grow some |beta_i| >= this is "
-                "replaced by a stop (guard hitch_limit), rad", minimum=0.0, maximum=0.5 * math.pi,
+    return gain(default, "hitch-angle limit: a command that would grow some |beta_i| >= this is replaced "
+                "by a recovery, forward with the steering straightened (guard hitch_limit), rad",
+                minimum=0.0, maximum=0.5 * math.pi,
                 exclusive_minimum=True, exclusive_maximum=True, unit="rad")
 
 
@@ -57,3 +71,41 @@ def hitch_guard(state: Sequence[float], wheelbase: float, trailer_lengths: Seque
             return 0.0, 0.0, "hitch_limit"
         previous = heading
     return v1, v2, ""
+
+
+def max_abs_hitch(state: Sequence[float]) -> float:
+    """The largest ``|beta_i|`` (rad, wrapped) of ``state = (x, y, theta, phi, theta_1..theta_N)``."""
+    previous, peak = state[2], 0.0
+    for heading in state[4:]:
+        peak = max(peak, abs(math.atan2(math.sin(previous - heading), math.cos(previous - heading))))
+        previous = heading
+    return peak
+
+
+class HitchGuard:
+    """:func:`hitch_guard` with a recovery (module docstring): once the limit is hit, drive forward
+    with the steering straightened until every hitch angle is back below ``limit - release``."""
+
+    def __init__(self, limit: float) -> None:
+        if not (math.isfinite(limit) and 0.0 < limit < 0.5 * math.pi):
+            raise ValueError(f"hitch_limit must be in (0, pi/2) rad, got {limit!r}")
+        self.limit = float(limit)
+        self.release = min(RELEASE_MARGIN, 0.5 * self.limit)
+        self.active = False
+        self.recoveries = 0
+
+    def reset(self) -> None:
+        self.active = False
+
+    def apply(self, state: Sequence[float], wheelbase: float, trailer_lengths: Sequence[float],
+              v1: float, v2: float) -> tuple[float, float, str]:
+        """``(v1, v2, "")`` (the law's command), or the recovery command and ``"hitch_limit"``."""
+        if self.active and max_abs_hitch(state) <= self.limit - self.release:
+            self.active = False
+        if not self.active:
+            _, _, guard = hitch_guard(state, wheelbase, trailer_lengths, self.limit, v1, v2)
+            if not guard:
+                return v1, v2, ""
+            self.active = True
+            self.recoveries += 1
+        return RECOVERY_SPEED, -RECOVERY_STEERING_GAIN * state[3], "hitch_limit"

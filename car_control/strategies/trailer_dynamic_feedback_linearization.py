@@ -29,7 +29,9 @@ reproduction when the state is on the reference); advanced exactly between calls
 Guards (reported in ``guard``, the law's diagnostics say more): ``xi1_reset`` (``|xi1| <
 xi1_threshold``: set to the threshold with its sign, as the car's law); ``chained_domain``
 (a hitch angle or the steering within ``chained_margin`` of pi/2: a stop, diagnostic
-``chained_problem`` names it); ``hitch_limit`` (:func:`car_control.strategies._hitch.hitch_guard`).
+``chained_problem`` names it); ``hitch_limit`` (:class:`car_control.strategies._hitch.HitchGuard`:
+forward with the steering straightened until the hitches are back below the limit; the compensator
+then restarts from the reference). After a ``chained_domain`` stop the compensator restarts from the reference too.
 """
 from __future__ import annotations
 
@@ -42,7 +44,7 @@ from car_control.chained_general import ChainedOutputMap, advance_integrator_cha
 from car_control.reference.derivatives import output_derivatives
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.trailer_flat import trailer_reference
-from car_control.strategies._hitch import hitch_guard, hitch_limit_gain
+from car_control.strategies._hitch import HitchGuard, hitch_limit_gain
 from car_control.strategies.base import Strategy, StrategyOutput, gain
 from car_control.trailer_chained import (
     ChainedDomainError,
@@ -104,6 +106,7 @@ class TrailerDynamicFeedbackLinearization(Strategy):
         self._t_prev = 0.0
         self._alpha = 0.0           # output frame heading, rad
         self.frame_switches = 0
+        self._hitch = HitchGuard(self.gains.hitch_limit)
 
     @property
     def frame_heading(self) -> float:
@@ -158,13 +161,15 @@ class TrailerDynamicFeedbackLinearization(Strategy):
         if problem == "last_heading" or abs(_wrap(theta_n - self._alpha)) > g.frame_switch:
             try:
                 self.switch_frame(state, theta_n)
-            except ChainedDomainError:           # the old frame is unusable: start the compensator afresh
+            except (ChainedDomainError, OverflowError, ZeroDivisionError, ValueError):
+                # the old frame (or a runaway compensator) is unusable: start the compensator afresh
                 self._xi = None
                 self._advance(t, state, xs, ys)
             problem = chained_problem(state, ell, lengths, self._frame(), g.chained_margin)
         diagnostics.update({"frame_heading": self._alpha, "frame_switches": float(self.frame_switches)})
         if problem:
             self._rate = 0.0
+            self._xi = None                       # re-initialised from the reference when the law resumes
             diagnostics["chained_problem"] = problem
             return StrategyOutput(0.0, 0.0, diagnostics, guard="chained_domain")
         xi = self._xi
@@ -180,13 +185,15 @@ class TrailerDynamicFeedbackLinearization(Strategy):
             r2 = tracking_input(dn, zn, self._gains)
             u1, u2, self._rate = self._map.control(point.z, xi, r1, r2)        # (50)
             v1, v2 = vehicle_inputs(point, u1, u2)
-        except (ChainedDomainError, OverflowError, ZeroDivisionError) as exc:   # too close to a singularity
+        except (ChainedDomainError, OverflowError, ZeroDivisionError, ValueError) as exc:  # near a singularity
             self._rate = 0.0
+            self._xi = None
             diagnostics["chained_problem"] = str(exc)
             return StrategyOutput(0.0, 0.0, diagnostics, guard=" ".join([*guards, "chained_domain"]))
-        v1, v2, hitch = hitch_guard(state, ell, lengths, g.hitch_limit, v1, v2)
-        if hitch:
+        v1, v2, hitch = self._hitch.apply(state, ell, lengths, v1, v2)
+        if hitch:                                 # recovering: the compensator restarts afterwards
             guards.append(hitch)
+            self._xi, self._rate = None, 0.0
         diagnostics.update({"xi1": xi[0], "u1": u1, "u2": u2, "r1": r1, "r2": r2})
         try:
             ref = trailer_reference(xs, ys, direction, ell, lengths)

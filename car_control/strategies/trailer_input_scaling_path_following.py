@@ -47,7 +47,8 @@ Guards (reported in ``guard`` as the car's laws do; diagnostics say more):
   (:func:`car_control.trailer_chained.chained_problem` with ``chained_margin``: ``last_heading``
   |theta_N - path tangent| >= pi/2 - margin, ``hitch_<i>``, ``steering``, ``path_centre``; diagnostic
   ``chained_problem``): a stop;
-- ``hitch_limit``: :func:`car_control.strategies._hitch.hitch_guard`, a stop.
+- ``hitch_limit``: :class:`car_control.strategies._hitch.HitchGuard`, forward with the steering
+  straightened until the hitches are back below the limit.
 """
 from __future__ import annotations
 
@@ -61,7 +62,7 @@ from car_common.trailer_geometry import last_axle
 from car_control.chained_general import repeated_pole_gains
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path import SampledPath
-from car_control.strategies._hitch import hitch_guard, hitch_limit_gain
+from car_control.strategies._hitch import HitchGuard, hitch_limit_gain
 from car_control.strategies.base import Strategy, StrategyOutput, TrailerState, gain
 from car_control.trailer_chained import (
     ChainedDomainError,
@@ -150,6 +151,9 @@ class TrailerInputScalingPathFollowing(Strategy):
         self.k = tuple(repeated_pole_gains(self.n - 1, self.gains.pole))
         self._shapes: dict[int, tuple[Any, PathShape | ValueError]] = {}
 
+    def reset(self) -> None:
+        self._hitch = HitchGuard(self.gains.hitch_limit)
+
     def frame(self, state: TrailerState, path: Any) -> CirclePathFrame | GoalFrame:
         """The output frame of ``path`` (recognised once per path object) near the state's last axle."""
         key = id(path)
@@ -159,6 +163,7 @@ class TrailerInputScalingPathFollowing(Strategy):
                 shape: PathShape | ValueError = recognise_path(path, self.gains.path_tolerance)
             except ValueError as exc:
                 shape = exc
+            self._shapes.clear()                  # only the latest path (references are re-published)
             cached = self._shapes[key] = (path, shape)
         shape = cached[1]
         if isinstance(shape, ValueError):
@@ -192,7 +197,7 @@ class TrailerInputScalingPathFollowing(Strategy):
         u1 = g.path_speed
         u2 = self.steering_input(u1, x)
         v1, v2 = vehicle_inputs(point, u1, u2)
-        v1, v2, guard = hitch_guard(state, self.wheelbase, self.trailer_lengths, g.hitch_limit, v1, v2)
+        v1, v2, guard = self._hitch.apply(state, self.wheelbase, self.trailer_lengths, v1, v2)
         diagnostics: dict[str, float | str] = {"s": x[0], "d": x[-1], "u1": u1, "u2": u2,
                                                "frame": "circle" if isinstance(frame, CirclePathFrame) else "line"}
         diagnostics.update({f"chi{i + 1}": x[self.n - i] for i in range(1, self.n)})

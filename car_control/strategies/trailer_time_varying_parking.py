@@ -42,7 +42,8 @@ Guards (reported as the car's laws report them, in ``guard``):
   (v1 = v2 = 0): there is no chained state to feed back, and the law does not invent one. The stop is
   final unless something else moves the vehicle (the state does not change under a stop);
 - ``hitch_limit``: some |beta_i| >= ``hitch_limit`` and the command would make it grow
-  (:func:`car_control.strategies._hitch.hitch_guard`): a stop;
+  (:class:`car_control.strategies._hitch.HitchGuard`): forward, steering straightened, until the
+  hitches are back below the limit;
 - ``k_zero``: k = 0 (only at X(t_h) = 0): u1 = 0, u2 = -lambda_2 x2, as the car's law.
 
 Gains, retuned for one trailer (n = 5; wheelbase 1 m, trailer 1 m, scenario ``trailer1_park``):
@@ -72,7 +73,7 @@ from typing import Any, Sequence
 
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.types import Goal
-from car_control.strategies._hitch import hitch_guard, hitch_limit_gain
+from car_control.strategies._hitch import HitchGuard, hitch_limit_gain
 from car_control.strategies.base import Strategy, StrategyOutput, TrailerState, gain
 from car_control.strategies.nonsmooth_time_varying import BacksteppingLaw, sampled_gain
 from car_control.trailer_chained import ChainedDomainError, GoalFrame, chained_point, chained_problem, vehicle_inputs
@@ -115,6 +116,7 @@ class TrailerTimeVaryingParking(Strategy):
         self.beta = g.omega / math.pi
 
     def reset(self) -> None:
+        self._hitch = HitchGuard(self.gains.hitch_limit)
         self._k: float | None = None
         self._interval: int | None = None
         self.sample_times: list[float] = []
@@ -147,7 +149,7 @@ class TrailerTimeVaryingParking(Strategy):
             u1 = k * fvals[0]                                                            # (85)
             u2 = sum(gam * xj for gam, xj in zip(self.law.gammas(k, t, fvals), x[1:]))  # (86)
         v1, v2 = vehicle_inputs(point, u1, u2)
-        v1, v2, hitch = hitch_guard(state, self.wheelbase, self.trailer_lengths, g.hitch_limit, v1, v2)
+        v1, v2, hitch = self._hitch.apply(state, self.wheelbase, self.trailer_lengths, v1, v2)
         guard = " ".join(w for w in (guard, hitch) if w)
         diagnostics: dict[str, float | str] = {f"x{i + 1}": v for i, v in enumerate(x)}
         diagnostics.update({"k": k, "f": fvals[0], "u1": u1, "u2": u2, "sample_time": self.sample_times[-1],
