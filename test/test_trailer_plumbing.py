@@ -137,7 +137,13 @@ def test_joint_states_carry_the_hitches_and_the_controller_decodes_the_full_stat
     assert ControlWire(2).state(wire_odom, fields) == ((m.x, m.y, theta, m.phi,
                                                         *trailer_headings_from_hitches(theta, m.hitches)), "")
     bare = JointStateFields(10_000_000, ["steering", "rear_wheel"], [0.1, 0.0], [0.0, 0.0])
-    assert not ControlWire(2).has_hitches(bare) and ControlWire(0).has_hitches(bare)
+    assert ControlWire(2).hitch_problem(bare)[0] == "joint_states_without_hitches"
+    assert ControlWire(0).hitch_problem(bare) == ("", "")
+    assert ControlWire(2).hitch_problem(fields) == ("", "")
+    nan = JointStateFields(10_000_000, fields.name, [*fields.position[:3], math.nan], list(fields.velocity))
+    assert ControlWire(2).hitch_problem(nan) == ("non_finite_hitch", "non-finite hitch_2")
+    # the car tows more trailers than the controller knows: a trailer law would steer the wrong axle
+    assert ControlWire(1).hitch_problem(fields)[0] == "extra_hitch_joints"
     assert ControlWire(2).state(odom, bare) == (None, "joint_states has no 'hitch_1' position (2 trailers configured)")
     assert len(ControlWire(0).state(odom, fields)[0]) == 4
 

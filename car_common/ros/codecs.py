@@ -41,7 +41,7 @@ from sensor_msgs.msg import JointState
 
 from car_common.contract import BASE_FRAME, DRIVE_JOINT, ODOM_FRAME, REAR_WHEEL_JOINT, STEERING_JOINT, hitch_joint_names
 from car_common.frames import quaternion_to_yaw, yaw_to_quaternion
-from car_common.hitch_joints import hitch_positions
+from car_common.hitch_joints import hitch_positions, hitch_problem
 from car_common.types import DriveCommand, Measurement, State
 
 NON_FINITE = "non-finite value"
@@ -390,9 +390,10 @@ class ControlWire:
             return None, reason
         return (*state, *trailer_headings_from_hitches(state[2], hitches)), ""  # type: ignore[return-value]
 
-    def has_hitches(self, joints: JointStateFields) -> bool:
-        """Whether ``joints`` carries every hitch angle the configured trailers need (always, without trailers)."""
-        return not self.trailers or hitch_positions(joints.name, joints.position, self.trailers)[0] is not None
+    def hitch_problem(self, joints: JointStateFields) -> tuple[str, str]:
+        """``("", "")`` if ``joints`` carries exactly the hitch angles the configured trailers need
+        (always, without trailers), else the drop key and message (:func:`hitch_problem`)."""
+        return ("", "") if not self.trailers else hitch_problem(joints.name, joints.position, self.trailers)[1:]
 
     def encode_command(self, stamp_ns: int, drive_velocity: float, steering_rate: float) -> bytes:
         return self._cmd.encode(stamp_ns, (), (drive_velocity, steering_rate))

@@ -274,9 +274,9 @@ class ControllerNode(Node):
         if msg is None:
             self.policy.drop("malformed_joint_states", "joint_states: not a CDR sensor_msgs/JointState")
             return
-        if not self.wire.has_hitches(msg):   # towing: a joint state without hitch_1..hitch_N is no state
-            self.policy.drop("joint_states_without_hitches",
-                             f"joint_states at {msg.stamp_ns} ns lacks hitch_1..hitch_{self.wire.trailers}")
+        key, why = self.wire.hitch_problem(msg)   # towing: hitch_1..hitch_N, finite, and no more
+        if key:
+            self.policy.drop(key, f"joint_states at {msg.stamp_ns} ns: {why}")
             return
         self._on_pair(msg.stamp_ns, self.pairing.add_joint_states(msg.stamp_ns, msg))
 
