@@ -49,8 +49,9 @@ Guards (reported as the car's laws report them, in ``guard``):
 Gains, retuned for one trailer (n = 5; wheelbase 1 m, trailer 1 m, scenario ``trailer1_park``):
 K = 3 m/s, w = pi/3 rad/s (T = 6 s, ten periods in 60 s), kappa = 8, lambda_2..5 = 6. Why: each
 period moves x1 by k/beta, to -sgn(x1) G(X2) when k is not saturated, so the position error after a
-sample is about kappa |X2|^(1/6) (exponent 1/(2(n-2)), 1/4 for the car): X2 must fall some 10^7-fold
-before x1 is within centimetres, which asks for larger lambdas. The references x_i^d (83) are
+sample is about kappa |X2|^(1/6) (exponent 1/(2(n-2)), 1/4 for the car): for x1 within 5 cm (1 cm)
+|X2| must fall to (0.05/8)^6 = 6e-14 ((0.01/8)^6 = 4e-18), some 10^13-10^17-fold from |X2| ~ 1,
+which asks for larger lambdas. The references x_i^d (83) are
 divided by powers of k, so a small k (small kappa or K) asks for large hitch and steering angles.
 Measured from the scenario's start (60 s, control period 0.01 s; last-axle error at the end, time
 after which it stays within 5 cm and 0.05 rad, peak |beta|):

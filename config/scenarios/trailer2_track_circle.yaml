@@ -2,7 +2,7 @@ name: trailer2_track_circle
 description: >-
   A car (l = 0.1 m) towing two on-axle trailers (d_1 = d_2 = 0.15 m); the LAST TRAILER'S AXLE tracks
   the circle x_d = R sin(w t), y_d = R (1 - cos(w t)), R = 1 m, w = 0.5 rad/s (0.5 m/s). On the
-  circle the train settles at the flatness reference's hitch angles (0.149 rad each). Law:
+  circle the train settles at the flatness reference's hitch angles (beta_2 = 0.149 rad for the last axle's R = 1 m, beta_1 = 0.147 rad). Law:
   trailer_dynamic_feedback_linearization, Proposition 1 on the (2,6) chained form of Sordalen in an
   output frame that turns to the last trailer's heading whenever they differ by more than pi/4
   (exact conversion of the compensator). Chosen start: the train straight along +x, car's rear
