@@ -95,7 +95,9 @@ class CirclePathFrame:
       (inside the circle when counter-clockwise, outside when clockwise).
 
     The frame heading at a point is the direction of travel, ``a + direction pi/2``. Undefined at the
-    centre: condition ``path_centre`` when ``|p - c| <= margin * radius``.
+    centre: condition ``path_centre`` when ``|p - c| <= margin * radius`` (the same ``margin`` number
+    as the angles' margin in rad, here as a fraction of the radius: ``chained_margin`` 0.05 keeps the
+    axle 5 % of the radius away from the centre).
     """
 
     cx: float
@@ -193,10 +195,12 @@ def chained_problem(state: Sequence[float], wheelbase: float, trailer_lengths: S
     """'' or the first violated condition of the chained form's domain, with ``margin`` (rad):
     ``last_heading`` (``|theta_N - frame heading| >= pi/2 - margin``), ``hitch_<i>``
     (``|beta_i| >= pi/2 - margin``), ``steering`` (``|phi| >= pi/2 - margin``), or the frame's own
-    (``path_centre`` for :class:`CirclePathFrame`)."""
+    (``path_centre`` for :class:`CirclePathFrame`), or ``non_finite`` for a state with a NaN or inf."""
     if len(state) != 4 + len(trailer_lengths):
         raise ValueError(f"state of length {len(state)} for {len(trailer_lengths)} trailers "
                          f"(expected {4 + len(trailer_lengths)})")
+    if not all(math.isfinite(v) for v in state):
+        return "non_finite"
     limit = 0.5 * math.pi - margin
     xn, yn, theta_n = last_axle(state, trailer_lengths)
     frame_problem = frame.problem(xn, yn, margin)
