@@ -83,7 +83,7 @@ def trajectory_from_bag(path: str | Path, namespace: str = "", gaps: dict[str, i
             betas = {int(name[len(HITCH_JOINT_PREFIX):]): float(msg.position[j]) for j, name in enumerate(msg.name)
                      if name.startswith(HITCH_JOINT_PREFIX) and name[len(HITCH_JOINT_PREFIX):].isdigit()
                      and j < len(msg.position)}
-            if betas:
+            if betas and all(math.isfinite(b) for b in betas.values()):   # as the controller: all or none
                 hitches[_stamp_ns(msg.header)] = betas
         elif message.topic == cmd_topic:
             i_drive = _index_of(msg.name, "drive", 0)

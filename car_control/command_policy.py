@@ -273,7 +273,9 @@ class CommandPolicy:
                 self.drop("state", f"state at {stamp_ns} ns: {reason}")
                 self.strategy.reset()
                 return self._zero(stamp_ns, "bad_state")
-            problem = state_problem(self.bounds, *state[:4])   # the car's four values (trailers: the law's guard)
+            problem = state_problem(self.bounds, *state[:4])   # the car's four values
+            if not problem and not all(math.isfinite(v) for v in state[4:]):
+                problem = "non_finite"                          # a trailer heading
             if problem:   # beyond the physical bounds: never handed to the law, which starts afresh
                 self.drop(f"state_{problem}", f"state at {stamp_ns} ns: {problem} (x={state[0]:g}, y={state[1]:g}, "
                                               f"phi={state[3]:g})")

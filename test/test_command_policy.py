@@ -144,6 +144,9 @@ def test_every_zero_command_is_counted_by_its_reason():
     assert p.zero_now == "" and p.last_zero_reason == "strategy_error"
     assert dict(p.zero_reasons) == {"bad_state": 1, "refused_state": 2, "strategy_error": 1}
     assert p.counts["commands"] == 5 and p.counts["strategy_calls"] == 2
+    # a towing car's state with a non-finite trailer heading is refused and counted as well
+    assert values(p.on_state(6 * MS, (*HOME, math.nan))) == (0.0, 0.0, "refused_state")
+    assert p.dropped["state_non_finite"] == 1
 
 
 def test_a_refused_state_resets_the_strategy():
