@@ -27,6 +27,21 @@ def trailer_headings_from_hitches(theta: float, hitches: Sequence[float]) -> tup
     return tuple(out)
 
 
+def heading_rates(theta: float, phi: float, trailer_headings: Sequence[float], v1: float, wheelbase: float,
+                  trailer_lengths: Sequence[float]) -> list[float]:
+    """``[theta', theta_1', ..., theta_N']`` (rad/s) under drive speed ``v1`` (m/s): ``theta' = v1
+    tan(phi)/l`` (eq. 4), ``theta_i' = (v1/d_i) prod_{j<i} cos(beta_j) sin(beta_i)`` (axle i-1 moves at
+    ``v1 prod_{j<i} cos(beta_j)`` along its heading)."""
+    rates = [v1 * math.tan(phi) / wheelbase]
+    speed, previous = v1, theta
+    for heading, length in zip(trailer_headings, trailer_lengths):
+        beta = previous - heading
+        rates.append(speed * math.sin(beta) / length)
+        speed *= math.cos(beta)
+        previous = heading
+    return rates
+
+
 def axle_positions(x: float, y: float, trailer_headings: Sequence[float],
                    trailer_lengths: Sequence[float]) -> list[tuple[float, float]]:
     """Axle midpoints ``[p_0, p_1, ..., p_N]`` (m): ``p_0 = (x, y)`` the car's rear axle,

@@ -14,22 +14,17 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+from car_common.trailer_geometry import heading_rates
+
 TrailerState = tuple[float, ...]
 
 
 def trailer_dynamics(q: Sequence[float], v1: float, v2: float, wheelbase: float,
                      trailer_lengths: Sequence[float]) -> list[float]:
     """``q'`` for state ``q`` (length 4 + N) under inputs ``v1``, ``v2``."""
-    theta, phi = q[2], q[3]
-    out = [v1 * math.cos(theta), v1 * math.sin(theta), v1 * math.tan(phi) / wheelbase, v2]
-    speed = v1          # speed of the previous axle along its heading
-    previous = theta
-    for heading, length in zip(q[4:], trailer_lengths):
-        beta = previous - heading
-        out.append(speed * math.sin(beta) / length)
-        speed *= math.cos(beta)
-        previous = heading
-    return out
+    theta = q[2]
+    rates = heading_rates(theta, q[3], q[4:], v1, wheelbase, trailer_lengths)
+    return [v1 * math.cos(theta), v1 * math.sin(theta), rates[0], v2, *rates[1:]]
 
 
 def trailer_rk4(q: Sequence[float], v1: float, v2: float, wheelbase: float,

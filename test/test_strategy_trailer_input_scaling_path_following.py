@@ -20,6 +20,7 @@ from car_control.chained_general import repeated_pole_gains
 from car_control.reference.kinds import build_reference
 from car_control.reference.path import PathSequence
 from car_control.strategies import make_strategy
+from car_control.strategies._hitch import RECOVERY_SPEED, RECOVERY_STEERING_GAIN
 from car_control.strategies.trailer_input_scaling_path_following import recognise_path
 from car_control.trailer_chained import CirclePathFrame, chained_point
 from trailer_loop_helpers import first_time_within, trailer_closed_loop
@@ -153,8 +154,9 @@ def test_guards_and_gains():
     assert law.k == tuple(repeated_pole_gains(4, 1.0)) == (1.0, 4.0, 6.0, 4.0)
     assert make_strategy(NAME, 1.0, {"pole": 2.0}, (1.0, 1.0)).k == (32.0, 80.0, 80.0, 40.0, 10.0)
     ref = path("circle", CIRCLE)
-    out = law.safe_command(0.0, (1.0, -0.5, 1.56, 0.0, 0.0), ref)      # beta = 1.56 rad
-    assert (out.drive_velocity, out.steering_rate, out.guard) == (0.0, 0.0, "chained_domain")
+    out = law.safe_command(0.0, (1.0, -0.5, 1.56, 0.3, 0.0), ref)      # beta = 1.56 rad: the recovery
+    assert (out.drive_velocity, out.steering_rate, out.guard) == \
+        (RECOVERY_SPEED, -RECOVERY_STEERING_GAIN * 0.3, "chained_domain hitch_limit")
     assert out.diagnostics["chained_problem"] == "hitch_1"
     out = law.safe_command(0.0, (1.0, -0.5, 2.0, 0.0, 2.0), ref)       # across the tangent
     assert out.guard == "chained_domain" and out.diagnostics["chained_problem"] == "last_heading"

@@ -107,13 +107,17 @@ def test_the_first_command_is_the_chained_law_through_the_engine():
 
 def test_outside_the_chained_domain_it_stops_and_says_why():
     law = make_strategy(NAME, 1.0, {}, (1.0,))
-    cases = {(0.0, 0.0, 1.56, 0.0, 0.0): "hitch_1",          # beta = 1.56 rad
-             (0.0, 0.0, 1.56, 0.0, 1.56): "last_heading",     # trailer across the goal heading
+    cases = {(0.0, 0.0, 1.56, 0.0, 1.56): "last_heading",     # trailer across the goal heading
              (0.0, 0.0, 0.0, 1.53, 0.0): "steering"}
     for state, problem in cases.items():
         out = law.safe_command(2.0, state, Goal())
         assert (out.drive_velocity, out.steering_rate) == (0.0, 0.0)
         assert out.guard == "chained_domain" and out.diagnostics["chained_problem"] == problem
+    # a hitch angle out of the domain (beta = 1.56 rad): the hitch recovery, forward and straightening
+    out = law.safe_command(2.0, (0.0, 0.0, 1.56, 0.2, 0.0), Goal())
+    assert (out.drive_velocity, out.steering_rate, out.guard) == \
+        (RECOVERY_SPEED, -RECOVERY_STEERING_GAIN * 0.2, "chained_domain hitch_limit")
+    assert out.diagnostics["chained_problem"] == "hitch_1"
 
 
 def test_the_hitch_limit_replaces_a_command_that_would_grow_the_hitch_angle_by_a_recovery():

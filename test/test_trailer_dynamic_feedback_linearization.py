@@ -10,6 +10,7 @@ from car_control.curves import make_curve
 from car_control.reference.kinds import build_reference
 from car_control.reference.trailer_flat import trailer_reference
 from car_control.strategies import make_strategy, strategy_class
+from car_control.strategies._hitch import RECOVERY_SPEED, RECOVERY_STEERING_GAIN
 from car_sim.trailers import trailer_rk4
 
 NAME = "trailer_dynamic_feedback_linearization"
@@ -112,10 +113,11 @@ def test_guards_and_refusals():
     s = make_strategy(NAME, ELL, {}, (0.15,))
     with pytest.raises(ValueError, match="no derivatives"):
         s.command(0.0, (0.0, 0.0, 0.0, 0.0, 0.0), make_curve("cusp"))
-    # a hitch angle within chained_margin of pi/2: a stop, reported
-    out = make_strategy(NAME, ELL, {}, (0.15,)).command(0.0, (0.0, 0.0, 1.55, 0.0, 0.0),
+    # a hitch angle within chained_margin of pi/2: the hitch recovery (forward, steering straightened)
+    out = make_strategy(NAME, ELL, {}, (0.15,)).command(0.0, (0.0, 0.0, 1.55, 0.1, 0.0),
                                                         make_curve("line", {"heading": 0.0}))
-    assert (out.drive_velocity, out.steering_rate, out.guard) == (0.0, 0.0, "chained_domain")
+    assert (out.drive_velocity, out.steering_rate, out.guard) == \
+        (RECOVERY_SPEED, -RECOVERY_STEERING_GAIN * 0.1, "chained_domain hitch_limit")
     assert out.diagnostics["chained_problem"] == "hitch_1"
     # the hitch limit below the eight's own peak hitch angle (0.63 rad): reached, reported, recovered
     # from (forward, steering straightened), never exceeded by much, and the tracking resumes (a plain

@@ -5,8 +5,8 @@ Seed notes ("Car with N on-axle trailers"): reversing is unstable and the chaine
 ``(0, pi/2)``): when some hitch angle ``beta_i = theta_{i-1} - theta_i`` has reached it and the
 command would make ``|beta_i|`` grow, i.e. ``beta_i * beta_i' > 0`` with ``beta_i' = theta_{i-1}' -
 theta_i'`` from the model (:func:`car_sim.trailers.trailer_dynamics`-equivalent rates, computed
-here so ``car_control`` does not import ``car_sim``), the command becomes a stop, reported as guard
-``hitch_limit``.
+shared with the model in :mod:`car_common.trailer_geometry`), the command becomes a stop, reported as
+guard ``hitch_limit``.
 
 A stop alone never ends (the state does not change, so the law asks for the same command again):
 :class:`HitchGuard`, which every trailer law holds, recovers instead. Once the limit is hit it drives
@@ -21,7 +21,9 @@ from __future__ import annotations
 import math
 from typing import Any, Sequence
 
-from car_control.strategies.base import gain
+from car_common.trailer_geometry import heading_rates as trailer_heading_rates
+from car_control.strategies.base import StrategyOutput, gain
+from car_control.trailer_chained import ChainedDomainError, ChainedPoint, OutputFrame, chained_point, chained_problem
 
 #: Default hitch-angle limit (rad) of every trailer strategy.
 DEFAULT_HITCH_LIMIT = 1.2
@@ -42,17 +44,9 @@ def hitch_limit_gain(default: float = DEFAULT_HITCH_LIMIT) -> Any:
 
 def heading_rates(state: Sequence[float], wheelbase: float, trailer_lengths: Sequence[float],
                   v1: float) -> list[float]:
-    """``[theta', theta_1', ..., theta_N']`` (rad/s) under drive speed ``v1`` (m/s):
-    ``theta' = v1 tan(phi)/l``, ``theta_i' = (v1/d_i) prod_{j<i} cos(beta_j) sin(beta_i)``."""
-    theta, phi = state[2], state[3]
-    rates = [v1 * math.tan(phi) / wheelbase]
-    speed, previous = v1, theta
-    for heading, length in zip(state[4:], trailer_lengths):
-        beta = previous - heading
-        rates.append(speed * math.sin(beta) / length)
-        speed *= math.cos(beta)
-        previous = heading
-    return rates
+    """``[theta', theta_1', ..., theta_N']`` (rad/s) of ``state`` under drive speed ``v1`` (m/s)
+    (:func:`car_common.trailer_geometry.heading_rates`, the model's own)."""
+    return trailer_heading_rates(state[2], state[3], state[4:], v1, wheelbase, trailer_lengths)
 
 
 def hitch_guard(state: Sequence[float], wheelbase: float, trailer_lengths: Sequence[float], limit: float,
@@ -109,3 +103,29 @@ class HitchGuard:
             self.active = True
             self.recoveries += 1
         return RECOVERY_SPEED, -RECOVERY_STEERING_GAIN * state[3], "hitch_limit"
+
+    def recover(self, state: Sequence[float]) -> tuple[float, float]:
+        """Start (or go on with) a recovery whatever the law asks: the recovery command."""
+        if not self.active:
+            self.active = True
+            self.recoveries += 1
+        return RECOVERY_SPEED, -RECOVERY_STEERING_GAIN * state[3]
+
+
+def chained_or_stop(state: Sequence[float], wheelbase: float, trailer_lengths: Sequence[float],
+                    frame: OutputFrame, margin: float, hitch: HitchGuard
+                    ) -> tuple[ChainedPoint | None, StrategyOutput | None]:
+    """``(point, None)`` inside the chained form's domain (:func:`chained_problem` with ``margin``,
+    rad), else ``(None, output)``: a stop with guard ``chained_domain``, or, when a hitch angle is
+    what is out (``hitch_<i>``), the recovery of ``hitch`` (guard ``chained_domain hitch_limit``), which
+    straightens the train and so brings it back into the domain."""
+    problem = chained_problem(state, wheelbase, trailer_lengths, frame, margin)
+    if not problem:
+        try:
+            return chained_point(state, wheelbase, trailer_lengths, frame), None
+        except ChainedDomainError as exc:
+            problem = str(exc)
+    if problem.startswith("hitch_"):
+        v1, v2 = hitch.recover(state)
+        return None, StrategyOutput(v1, v2, {"chained_problem": problem}, guard="chained_domain hitch_limit")
+    return None, StrategyOutput(0.0, 0.0, {"chained_problem": problem}, guard="chained_domain")

@@ -171,6 +171,9 @@ class TrailerDynamicFeedbackLinearization(Strategy):
             self._rate = 0.0
             self._xi = None                       # re-initialised from the reference when the law resumes
             diagnostics["chained_problem"] = problem
+            if problem.startswith("hitch_"):      # jackknifing: the recovery straightens the train
+                v1, v2 = self._hitch.recover(state)
+                return StrategyOutput(v1, v2, diagnostics, guard="chained_domain hitch_limit")
             return StrategyOutput(0.0, 0.0, diagnostics, guard="chained_domain")
         xi = self._xi
         if abs(xi[0]) < g.xi1_threshold:

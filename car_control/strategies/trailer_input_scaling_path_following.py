@@ -62,14 +62,11 @@ from car_common.trailer_geometry import last_axle
 from car_control.chained_general import repeated_pole_gains
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.path import SampledPath
-from car_control.strategies._hitch import HitchGuard, hitch_limit_gain
+from car_control.strategies._hitch import HitchGuard, chained_or_stop, hitch_limit_gain
 from car_control.strategies.base import Strategy, StrategyOutput, TrailerState, gain
 from car_control.trailer_chained import (
-    ChainedDomainError,
     CirclePathFrame,
     GoalFrame,
-    chained_point,
-    chained_problem,
     vehicle_inputs,
 )
 
@@ -186,13 +183,9 @@ class TrailerInputScalingPathFollowing(Strategy):
     def command(self, t: float, state: TrailerState, reference: Any) -> StrategyOutput:
         g = self.gains
         frame = self.frame(state, reference)
-        problem = chained_problem(state, self.wheelbase, self.trailer_lengths, frame, g.chained_margin)
-        if problem:
-            return StrategyOutput(0.0, 0.0, {"chained_problem": problem}, guard="chained_domain")
-        try:
-            point = chained_point(state, self.wheelbase, self.trailer_lengths, frame)
-        except ChainedDomainError as exc:
-            return StrategyOutput(0.0, 0.0, {"chained_problem": str(exc)}, guard="chained_domain")
+        point, stop = chained_or_stop(state, self.wheelbase, self.trailer_lengths, frame, g.chained_margin, self._hitch)
+        if stop is not None:
+            return stop
         x = point.z
         u1 = g.path_speed
         u2 = self.steering_input(u1, x)

@@ -74,10 +74,10 @@ from typing import Any, Sequence
 
 from car_control.reference.kinds import ReferenceKind
 from car_control.reference.types import Goal
-from car_control.strategies._hitch import HitchGuard, hitch_limit_gain
+from car_control.strategies._hitch import HitchGuard, chained_or_stop, hitch_limit_gain
 from car_control.strategies.base import Strategy, StrategyOutput, TrailerState, gain
 from car_control.strategies.nonsmooth_time_varying import BacksteppingLaw, sampled_gain
-from car_control.trailer_chained import ChainedDomainError, GoalFrame, chained_point, chained_problem, vehicle_inputs
+from car_control.trailer_chained import GoalFrame, vehicle_inputs
 
 
 @dataclass(frozen=True)
@@ -127,13 +127,9 @@ class TrailerTimeVaryingParking(Strategy):
         if not isinstance(reference, Goal):
             raise TypeError(f"{self.name} needs a Goal reference, got {type(reference).__name__}")
         frame = GoalFrame(reference.x, reference.y, reference.theta)
-        problem = chained_problem(state, self.wheelbase, self.trailer_lengths, frame, g.chained_margin)
-        if problem:
-            return StrategyOutput(0.0, 0.0, {"chained_problem": problem}, guard="chained_domain")
-        try:
-            point = chained_point(state, self.wheelbase, self.trailer_lengths, frame)
-        except ChainedDomainError as exc:
-            return StrategyOutput(0.0, 0.0, {"chained_problem": str(exc)}, guard="chained_domain")
+        point, stop = chained_or_stop(state, self.wheelbase, self.trailer_lengths, frame, g.chained_margin, self._hitch)
+        if stop is not None:
+            return stop
         x = point.z
         interval = math.floor(t / self.period + self.SAMPLE_TOLERANCE)
         if self._k is None or interval != self._interval:
