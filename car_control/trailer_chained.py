@@ -31,16 +31,13 @@ import math
 from dataclasses import dataclass
 from typing import Protocol, Sequence
 
+from car_common.frames import wrap_angle_atan2
 from car_common.trailer_geometry import last_axle
 from car_control.series import Series, atan2, sin_cos, sqrt
 
 
 class ChainedDomainError(ValueError):
     """The state is outside the domain of the chained form (the message names the condition)."""
-
-
-def _wrap(a: float) -> float:
-    return math.atan2(math.sin(a), math.cos(a))
 
 
 class OutputFrame(Protocol):
@@ -206,11 +203,11 @@ def chained_problem(state: Sequence[float], wheelbase: float, trailer_lengths: S
     frame_problem = frame.problem(xn, yn, margin)
     if frame_problem:
         return frame_problem
-    if abs(_wrap(theta_n - frame.heading_at(xn, yn))) >= limit:
+    if abs(wrap_angle_atan2(theta_n - frame.heading_at(xn, yn))) >= limit:
         return "last_heading"
     previous = state[2]
     for i, heading in enumerate(state[4:], start=1):
-        if abs(_wrap(previous - heading)) >= limit:
+        if abs(wrap_angle_atan2(previous - heading)) >= limit:
             return f"hitch_{i}"
         previous = heading
     if abs(state[3]) >= limit:

@@ -11,12 +11,13 @@ from collections import Counter, deque
 from dataclasses import dataclass, field, replace
 
 from car_common.bounds import DEFAULT_BOUNDS, STEERING_ANGLE_BOUND, WORKSPACE_BOUND, Bounds, state_problem
+from car_common.trailer_geometry import heading_rates, hitch_angles
 from car_common.types import STOP, DriveCommand, Measurement, State
 from car_sim.actuators import backlash_follow, dead_zone, understeer_wheelbase
 from car_sim.integrate import integrate, rk4_step
 from car_sim.models import get_model
 from car_sim.sensing import quantise
-from car_sim.trailers import trailer_dynamics, trailer_rk4
+from car_sim.trailers import trailer_rk4
 
 INF = math.inf
 #: The model's own singularity: tan(phi) is unbounded at phi = +-pi/2 (eq. 4). Even the ideal car
@@ -318,17 +319,15 @@ class Vehicle:
 
     def hitch_angles(self) -> tuple[float, ...]:
         """beta_i = theta_{i-1} - theta_i (rad) of the true state, i = 1..N (car_common.trailer_geometry)."""
-        previous = self.state[2:3] + self.state[4:-1]
-        return tuple(a - b for a, b in zip(previous, self.state[4:]))
+        return hitch_angles(self.state[2], self.state[4:])
 
     def hitch_rates(self) -> tuple[float, ...]:
         """beta_i' (rad/s) under the applied inputs (the trailer model, car_sim.trailers)."""
         act = self.config.actuators
-        v1, v2 = self.applied.drive_velocity, self.applied_steering_rate
+        v1 = self.applied.drive_velocity
         wheelbase = understeer_wheelbase(self.config.wheelbase, v1, act.understeer_gradient)
-        rates = trailer_dynamics(self.state, v1, v2, wheelbase, self.trailers)
-        headings = rates[2:3] + rates[4:]
-        return tuple(a - b for a, b in zip(headings[:-1], headings[1:]))
+        rates = heading_rates(self.state[2], self.state[3], self.state[4:], v1, wheelbase, self.trailers)
+        return tuple(a - b for a, b in zip(rates[:-1], rates[1:]))
 
     def _backlash_rate(self, command: DriveCommand, v1: float, period: float) -> float:
         """Move the actuator through the chain (rate limit, lag, angle limit) and return the wheel

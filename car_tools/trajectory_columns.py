@@ -33,6 +33,7 @@ import numpy as np
 
 from car_common.frames import wrap_angle
 from car_control.reference.kinds import ReferenceKind, reference_kind
+from car_tools.steered_point import trailer_count
 
 #: The extra columns of each kind of reference, in file order.
 KIND_COLUMNS: Mapping[ReferenceKind, tuple[str, ...]] = {
@@ -45,10 +46,8 @@ KIND_COLUMNS: Mapping[ReferenceKind, tuple[str, ...]] = {
 
 def trailer_columns(arrays: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """``theta_1..theta_N`` of a run's arrays (empty for the car alone), in order."""
-    out: dict[str, np.ndarray] = {}
-    while f"theta_{len(out) + 1}" in arrays:
-        out[f"theta_{len(out) + 1}"] = np.asarray(arrays[f"theta_{len(out) + 1}"], dtype=float)
-    return out
+    names = [f"theta_{i}" for i in range(1, trailer_count(arrays) + 1)]
+    return {name: np.asarray(arrays[name], dtype=float) for name in names}
 
 
 def trailer_metrics(arrays: Mapping[str, Any], trailers: Any) -> dict[str, Any]:

@@ -5,42 +5,35 @@ import math
 
 import pytest
 
-from car_common.trailer_geometry import hitch_angles, last_axle
+from car_common.trailer_geometry import hitch_angles
 from car_control.curves import make_curve
 from car_control.reference.kinds import build_reference
 from car_control.reference.trailer_flat import trailer_reference
 from car_control.strategies import make_strategy, strategy_class
 from car_control.strategies._hitch import RECOVERY_SPEED, RECOVERY_STEERING_GAIN
-from car_sim.trailers import trailer_rk4
+from trailer_loop_helpers import first_time_within, trailer_closed_loop
 
 NAME = "trailer_dynamic_feedback_linearization"
 ELL = 0.1   # wheelbase (m), as the car's scenarios fig12/fig16
 
 
 def closed_loop(lengths, reference, curve, q0, duration, gains=None, dt=0.01):
-    """Run the law with the RK4 model: errors of the last axle at every step, final state, strategy, stats."""
+    """Run the law with the RK4 model (:func:`trailer_loop_helpers.trailer_closed_loop`): errors of the
+    last axle at every state, final state, strategy, stats."""
     s = make_strategy(NAME, ELL, gains or {}, lengths)
-    q = tuple(q0)
-    steps = int(round(duration / dt))
-    errors, guards = [], set()
-    converged, peak_v1, peak_v2, peak_beta = None, 0.0, 0.0, 0.0
-    for k in range(steps + 1):
-        t = k * dt
-        out = s.safe_command(t, q, reference)
-        xs, ys = curve.derivatives_upto(t, 0)
-        xn, yn, _ = last_axle(q, lengths)
-        e = math.hypot(xs[0] - xn, ys[0] - yn)
-        errors.append(e)
-        guards.update(out.guard.split())
-        converged = None if e >= 0.01 else (t if converged is None else converged)
-        peak_v1, peak_v2 = max(peak_v1, abs(out.drive_velocity)), max(peak_v2, abs(out.steering_rate))
-        peak_beta = max([peak_beta] + [abs(b) for b in hitch_angles(q[2], q[4:])])
-        if k < steps:
-            q = trailer_rk4(q, out.drive_velocity, out.steering_rate, ELL, lengths, dt)
-    stats = {"converged_s": converged, "peak_v1": peak_v1, "peak_v2": peak_v2, "peak_beta": peak_beta,
-             "final_error": errors[-1], "switches": s.frame_switches, "guards": sorted(guards)}
+    run = trailer_closed_loop(s, ELL, lengths, q0, reference, duration, dt)
+    last = s.safe_command(float(run.t[-1]), run.final, reference)   # the law answers the final state too
+    errors = [math.hypot(xs[0] - xn, ys[0] - yn)
+              for ti, (xn, yn, _) in zip(run.t, run.last_axle_poses(lengths))
+              for xs, ys in [curve.derivatives_upto(float(ti), 0)]]
+    converged = first_time_within(run.t, errors, 0.01)
+    stats = {"converged_s": None if math.isnan(converged) else converged,
+             "peak_v1": max(float(max(abs(run.v1))), abs(last.drive_velocity)),
+             "peak_v2": max(float(max(abs(run.v2))), abs(last.steering_rate)),
+             "peak_beta": float(run.max_hitch(lengths)), "final_error": errors[-1], "switches": s.frame_switches,
+             "guards": sorted(set(run.guard_counts()) | set(last.guard.split()))}
     print(f"N={len(lengths)} {stats}")
-    return errors, q, s, stats
+    return errors, run.final, s, stats
 
 
 def start_state(curve, lengths, dx, dy):

@@ -21,7 +21,9 @@ from __future__ import annotations
 import math
 from typing import Any, Sequence
 
+from car_common.frames import wrap_angle_atan2
 from car_common.trailer_geometry import heading_rates as trailer_heading_rates
+from car_common.trailer_geometry import hitch_angles
 from car_control.strategies.base import StrategyOutput, gain
 from car_control.trailer_chained import ChainedDomainError, ChainedPoint, OutputFrame, chained_point, chained_problem
 
@@ -58,22 +60,16 @@ def hitch_guard(state: Sequence[float], wheelbase: float, trailer_lengths: Seque
     if len(state) != 4 + len(trailer_lengths):
         raise ValueError(f"state of length {len(state)} for {len(trailer_lengths)} trailers")
     rates = heading_rates(state, wheelbase, trailer_lengths, v1)
-    previous = state[2]
-    for i, heading in enumerate(state[4:]):
-        beta = math.atan2(math.sin(previous - heading), math.cos(previous - heading))
+    for i, beta in enumerate(hitch_angles(state[2], state[4:])):
+        beta = wrap_angle_atan2(beta)
         if abs(beta) >= limit and beta * (rates[i] - rates[i + 1]) > 0.0:
             return 0.0, 0.0, "hitch_limit"
-        previous = heading
     return v1, v2, ""
 
 
 def max_abs_hitch(state: Sequence[float]) -> float:
     """The largest ``|beta_i|`` (rad, wrapped) of ``state = (x, y, theta, phi, theta_1..theta_N)``."""
-    previous, peak = state[2], 0.0
-    for heading in state[4:]:
-        peak = max(peak, abs(math.atan2(math.sin(previous - heading), math.cos(previous - heading))))
-        previous = heading
-    return peak
+    return max((abs(wrap_angle_atan2(b)) for b in hitch_angles(state[2], state[4:])), default=0.0)
 
 
 class HitchGuard:

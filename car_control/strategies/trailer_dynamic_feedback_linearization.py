@@ -39,6 +39,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Sequence
 
+from car_common.frames import wrap_angle_atan2
 from car_common.trailer_geometry import hitch_angles, last_axle
 from car_control.chained_general import ChainedOutputMap, advance_integrator_chain, repeated_pole_gains, tracking_input
 from car_control.reference.derivatives import output_derivatives
@@ -54,10 +55,6 @@ from car_control.trailer_chained import (
     chained_problem,
     vehicle_inputs,
 )
-
-
-def _wrap(a: float) -> float:
-    return math.atan2(math.sin(a), math.cos(a))
 
 
 def _rotate_into(heading: float, xs: Sequence[float], ys: Sequence[float]) -> tuple[list[float], list[float]]:
@@ -158,7 +155,7 @@ class TrailerDynamicFeedbackLinearization(Strategy):
         for i, beta in enumerate(hitch_angles(state[2], state[4:]), start=1):
             diagnostics[f"beta_{i}"] = beta
         problem = chained_problem(state, ell, lengths, self._frame(), g.chained_margin)
-        if problem == "last_heading" or abs(_wrap(theta_n - self._alpha)) > g.frame_switch:
+        if problem == "last_heading" or abs(wrap_angle_atan2(theta_n - self._alpha)) > g.frame_switch:
             try:
                 self.switch_frame(state, theta_n)
             except (ChainedDomainError, OverflowError, ZeroDivisionError, ValueError):
