@@ -165,8 +165,14 @@ def test_the_bag_of_car_run_default_draws_markers_transform_and_paths(tmp_path, 
     for t in drawn:   # the transform is the recorded odometry of the same state
         assert (t.transform.translation.x, t.transform.translation.y) == odom[time_to_ns(t.header.stamp)]
     first = {(m.ns, m.id): m for m in markers[0].markers}
-    assert {("car", 0), ("car", 3), ("reference", 0), ("reference_point", 0)} <= set(first)
-    assert len(first[("reference", 0)].points) >= 100
+    assert {("car", 0), ("car", 3), ("reference_point", 0)} <= set(first)
+    # The latched reference reaches the visualizer on its own: on a loaded machine after the first
+    # state. It is drawn in the first frame after it arrived (then every reference_period).
+    with_reference = [i for i, m in enumerate(markers) if any((k.ns, k.id) == ("reference", 0) for k in m.markers)]
+    assert with_reference and with_reference[0] <= 5, with_reference
+    frame = {(m.ns, m.id): m for m in markers[with_reference[0]].markers}
+    assert frame[("reference_point", 0)].action == Marker.ADD
+    assert len(frame[("reference", 0)].points) >= 100
     assert first[("car", 0)].scale.x == pytest.approx(1.4 * scenario.vehicle.wheelbase)
     assert len(paths[-1].poses) >= 2
     # The visualizer is off the loop: every state the bag holds is the headless run's.

@@ -49,19 +49,26 @@ bad or out-of-bounds state, a failing law, a stale state (realtime); saturation 
 Malformed references and references with a point outside the workspace
 (``dropped_<kind>_workspace_bound``) are dropped, the previous one stays in use. Nothing published
 is non-finite or beyond the bounds (set the same bounds on the simulator, which drops commands).
+
+Stopping: SIGINT or SIGTERM ends the loop; the node then waits (at most ``ACK_TIMEOUT_S``) until
+every reliable subscriber has acknowledged the commands still in flight, so a recorder that is
+behind the loop still gets the last ones, and exits with code 0.
 """
 from __future__ import annotations
 
 import dataclasses
+import signal
 import sys
-from typing import Any
+from typing import Any, Callable
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -329,7 +336,8 @@ class ControllerNode(Node):
             self.policy.last_error = f"diagnostics: {type(exc).__name__}: {exc}"
 
 
-def run_realtime(node: ControllerNode, executor, poller: SubscriptionPoller) -> None:
+def run_realtime(node: ControllerNode, executor, poller: SubscriptionPoller,
+                 running: Callable[[], bool] = rclpy.ok) -> None:
     """Realtime: answer states as they come, at any rate.
 
     The poller waits on ``odom`` and ``joint_states`` alone and takes every message that has
@@ -338,22 +346,40 @@ def run_realtime(node: ControllerNode, executor, poller: SubscriptionPoller) -> 
     Every ``REALTIME_SERVICE_PERIOD`` the executor serves the rest (``/clock`` for the node
     clock, references, parameters, diagnostics) and the stale-state check runs.
     """
-    spin_answering(executor, poller, node.answer_latest, node._on_control_tick, rclpy.ok, REALTIME_SERVICE_PERIOD)
+    spin_answering(executor, poller, node.answer_latest, node._on_control_tick, running, REALTIME_SERVICE_PERIOD)
+
+
+#: How long a stopping controller waits for its subscribers (the recorder) to acknowledge the
+#: commands still in flight, wall s.
+ACK_TIMEOUT_S = 3.0
 
 
 def main(argv: list[str] | None = None) -> int:
-    node, code = create_node("controller", ControllerNode, argv, lambda: f"{__doc__}\n{describe_parameters()}")
+    # SIGINT and SIGTERM only ask to stop (rclpy's own handler would invalidate the context at
+    # once): the loop ends, then the commands still in flight are acknowledged before the node goes,
+    # so a recorder behind the loop still gets the last ones.
+    stop_requested: list[int] = []
+    node, code = create_node("controller", ControllerNode, argv, lambda: f"{__doc__}\n{describe_parameters()}",
+                             signal_handler_options=SignalHandlerOptions.NO)
     if node is None:
         return code
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
+
+    def running() -> bool:
+        return not stop_requested and rclpy.ok()
+
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     poller = SubscriptionPoller(node, [node.odom_sub, node.js_sub], executor)
     freeze_heap()
     try:
         if node.mode == LOCKSTEP:
-            spin_lockstep(executor, poller, rclpy.ok)
+            spin_lockstep(executor, poller, running)
         else:
-            run_realtime(node, executor, poller)
+            run_realtime(node, executor, poller, running)
+        if rclpy.ok():
+            node.cmd_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: BLE001 - never die silently

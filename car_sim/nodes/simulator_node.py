@@ -58,6 +58,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -272,6 +273,10 @@ class SimulatorNode(Node):
             self.get_logger().info(self.ticks.summary())
 
 
+#: How long a finished simulator waits for its subscribers to acknowledge the last states, wall s.
+ACK_TIMEOUT_S = 3.0
+
+
 def main(argv: list[str] | None = None) -> int:
     node, code = create_node("simulator", SimulatorNode, argv, help_text)
     if node is None:
@@ -293,7 +298,11 @@ def main(argv: list[str] | None = None) -> int:
             poller = SubscriptionPoller(node, [node.drive_sub], executor)
             spin_lockstep(executor, poller, running, lambda: node.started)
         if node.finished:
-            # after the last state: give reliable subscribers (the recorder) a moment to take it
+            # after the last state: the reliable subscribers (the recorder, behind the loop) have
+            # acknowledged every state still in flight, then a moment for the rest to take it
+            deadline = time.monotonic() + ACK_TIMEOUT_S
+            for publisher in (node.odom_pub, node.joint_pub, node.clock_pub):
+                publisher.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
             spin_for(executor, node.context.ok, 0.5)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         _stopped(node)
