@@ -68,7 +68,7 @@ from car_common.contract import CLOCK, DIAGNOSTICS, DRIVE_CMD, INITIAL_POSE, JOI
 from car_common.frames import quaternion_to_yaw
 from car_common.parameters import help_lines
 from car_common.ros.codecs import WorldWire, ns_to_time
-from car_common.ros.loops import SubscriptionPoller, spin_for, spin_lockstep
+from car_common.ros.loops import SubscriptionPoller, spin_lockstep
 from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.qos import STREAM_QOS
 from car_common.ros.startup import create_node, freeze_heap
@@ -298,12 +298,12 @@ def main(argv: list[str] | None = None) -> int:
             poller = SubscriptionPoller(node, [node.drive_sub], executor)
             spin_lockstep(executor, poller, running, lambda: node.started)
         if node.finished:
-            # after the last state: the reliable subscribers (the recorder, behind the loop) have
-            # acknowledged every state still in flight, then a moment for the rest to take it
+            # after the last state: wait until the reliable subscribers (the recorder, behind the
+            # loop) have acknowledged every state still in flight (DDS acknowledges at the writer's
+            # next heartbeat: about 1-2 s here)
             deadline = time.monotonic() + ACK_TIMEOUT_S
             for publisher in (node.odom_pub, node.joint_pub, node.clock_pub):
                 publisher.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
-            spin_for(executor, node.context.ok, 0.5)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         _stopped(node)
     except Exception as exc:  # noqa: BLE001 - never die silently
