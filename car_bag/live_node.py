@@ -17,7 +17,6 @@ Usage: live [--help] --ros-args [-p host:=127.0.0.1] [-p port:=8765] [-p name:=v
 """
 from __future__ import annotations
 
-import signal
 import socket
 import struct
 import sys
@@ -42,7 +41,7 @@ from car_common.parameters import STR_LIST, Spec, help_lines
 from car_common.ros import loops
 from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.rclpy_private import take_raw
-from car_common.ros.startup import create_node
+from car_common.ros.startup import create_node, stop_on_signals
 
 #: the default port of Foxglove's WebSocket connection
 DEFAULT_PORT = 8765
@@ -240,14 +239,12 @@ class LiveNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    stop_requested: list[int] = []
     node, code = create_node("live", LiveNode, argv, help_text, signal_handler_options=SignalHandlerOptions.NO)
     if node is None:
         return code
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
+    stop_requested = stop_on_signals()
     try:
-        loops.spin_batched(node, lambda: list(node.subs.values()), lambda: bool(stop_requested),
+        loops.spin_batched(node, lambda: list(node.subs.values()), stop_requested,
                            batch_period=0.01, drain_quiet=0.05, drain_max=0.3)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import re
-import signal
 import sys
 from datetime import datetime
 from pathlib import Path
@@ -34,7 +33,7 @@ from car_common.parameters import STR_LIST, Spec, help_lines
 from car_common.ros import loops
 from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.rclpy_private import parameter_overrides, take_raw
-from car_common.ros.startup import create_node
+from car_common.ros.startup import create_node, stop_on_signals
 
 #: at most this many further messages are taken from a subscription in one callback
 DRAIN_LIMIT = 500
@@ -233,15 +232,13 @@ def spin_batched(node: "RecorderNode", stop: Callable[[], bool], batch_period: f
 
 def main(argv: list[str] | None = None) -> int:
     # SIGINT and SIGTERM only ask to stop; the loop then drains the queues and closes the bag.
-    stop_requested: list[int] = []
     node, code = create_node("recorder", RecorderNode, argv, help_text,
                              signal_handler_options=SignalHandlerOptions.NO)
     if node is None:
         return code
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
+    stop_requested = stop_on_signals()
     try:
-        spin_batched(node, lambda: bool(stop_requested))
+        spin_batched(node, stop_requested)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

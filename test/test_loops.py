@@ -39,6 +39,29 @@ def countdown(n: int):
     return running
 
 
+class Acker:
+    """Stands in for a publisher: acknowledged after ``takes`` s (or never: None); records the
+    timeout it was given."""
+
+    def __init__(self, takes: float | None):
+        self.takes = takes
+        self.timeouts: list[float] = []
+
+    def wait_for_all_acked(self, timeout):
+        seconds = timeout.nanoseconds * 1e-9
+        self.timeouts.append(seconds)
+        return self.takes is not None and self.takes <= seconds
+
+
+def test_acks_are_waited_for_on_every_publisher_within_one_deadline():
+    acked, never, after = Acker(0.0), Acker(None), Acker(0.5)
+    assert loops.wait_for_acks([acked, after], timeout_s=2.0)
+    assert not loops.wait_for_acks([acked, never, after], timeout_s=2.0)
+    assert len(after.timeouts) == 2   # a publisher not acknowledged does not skip the others
+    for publisher in (acked, never, after):   # each is given what is left of the one deadline
+        assert all(0.0 <= t <= 2.0 for t in publisher.timeouts)
+
+
 def test_lockstep_polls_while_running_and_only_spins_the_executor_before_the_start():
     fake = Calls()
     loops.spin_lockstep(fake, fake, countdown(3))

@@ -22,6 +22,7 @@ import time
 from typing import Callable, Protocol, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 
 from car_common.ros.rclpy_private import SubscriptionWaitSet, clock_subscription, private_api_problem
@@ -205,6 +206,20 @@ def spin_answering(executor, poller: SubscriptionPoller, answer: Callable[[], No
                 executor.spin_once(timeout_sec=0)
             answer()
             on_service()
+
+
+#: How long a stopping node waits for its subscribers to acknowledge what is still in flight, wall s.
+ACK_TIMEOUT_S = 3.0
+
+
+def wait_for_acks(publishers: Sequence, timeout_s: float = ACK_TIMEOUT_S) -> bool:
+    """Block until every reliable subscriber of ``publishers`` has acknowledged all they were sent,
+    at most ``timeout_s`` wall s for all of them; true if all were. DDS acknowledges at the writer's
+    next heartbeat (0-3 s with Fast DDS's defaults), so a subscriber behind the publisher (the
+    recorder) still gets the last messages before the publisher goes."""
+    deadline = time.monotonic() + timeout_s
+    return all([publisher.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+                for publisher in publishers])
 
 
 def spin_for(executor, running: Callable[[], bool], seconds: float, timeout_s: float = 0.05) -> None:

@@ -4,6 +4,7 @@ refused parameters, a malformed params file) instead of a traceback."""
 from __future__ import annotations
 
 import gc
+import signal
 import sys
 from typing import Callable, TypeVar
 
@@ -41,3 +42,13 @@ def freeze_heap() -> None:
     on the hot path (its pauses would show as loop jitter)."""
     gc.collect()
     gc.freeze()
+
+
+def stop_on_signals() -> Callable[[], bool]:
+    """Make SIGINT and SIGTERM only ask to stop; returns ``stop_requested()``, true once one came.
+    For nodes started with ``signal_handler_options=SignalHandlerOptions.NO``: rclpy's own handler
+    would invalidate the context at once, before the node could drain or flush what it holds."""
+    received: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: received.append(signum))
+    return lambda: bool(received)

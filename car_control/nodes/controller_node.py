@@ -50,14 +50,14 @@ Malformed references and references with a point outside the workspace
 (``dropped_<kind>_workspace_bound``) are dropped, the previous one stays in use. Nothing published
 is non-finite or beyond the bounds (set the same bounds on the simulator, which drops commands).
 
-Stopping: SIGINT or SIGTERM ends the loop; the node then waits (at most ``ACK_TIMEOUT_S``) until
-every reliable subscriber has acknowledged the commands still in flight, so a recorder that is
-behind the loop still gets the last ones, and exits with code 0.
+Stopping: SIGINT or SIGTERM ends the loop; the node then waits (at most 3 s,
+:func:`car_common.ros.loops.wait_for_acks`) until every reliable subscriber has acknowledged the
+commands still in flight, so a recorder that is behind the loop still gets the last ones, and
+exits with code 0.
 """
 from __future__ import annotations
 
 import dataclasses
-import signal
 import sys
 from typing import Any, Callable
 
@@ -66,7 +66,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
@@ -76,10 +75,10 @@ from car_common.bounds import WORKSPACE_BOUND, bounds_from, reference_points_pro
 from car_common.contract import DIAGNOSTICS, DRIVE_CMD, INITIAL_POSE, JOINT_STATES, ODOM
 from car_common.contract import REFERENCE_SPEC as SPEC_TOPIC
 from car_common.ros.codecs import ControlWire, JointStateFields, OdomPose
-from car_common.ros.loops import SubscriptionPoller, spin_answering, spin_lockstep
+from car_common.ros.loops import SubscriptionPoller, spin_answering, spin_lockstep, wait_for_acks
 from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.qos import LATCHED, STATE_QOS, STREAM_QOS
-from car_common.ros.startup import create_node, freeze_heap
+from car_common.ros.startup import create_node, freeze_heap, stop_on_signals
 from car_control.command_policy import Command, CommandPolicy
 from car_control.nodes.controller_diagnostics import controller_diagnostics
 from car_control.nodes.controller_params import (
@@ -349,25 +348,18 @@ def run_realtime(node: ControllerNode, executor, poller: SubscriptionPoller,
     spin_answering(executor, poller, node.answer_latest, node._on_control_tick, running, REALTIME_SERVICE_PERIOD)
 
 
-#: How long a stopping controller waits for its subscribers (the recorder) to acknowledge the
-#: commands still in flight, wall s.
-ACK_TIMEOUT_S = 3.0
-
-
 def main(argv: list[str] | None = None) -> int:
     # SIGINT and SIGTERM only ask to stop (rclpy's own handler would invalidate the context at
     # once): the loop ends, then the commands still in flight are acknowledged before the node goes,
     # so a recorder behind the loop still gets the last ones.
-    stop_requested: list[int] = []
     node, code = create_node("controller", ControllerNode, argv, lambda: f"{__doc__}\n{describe_parameters()}",
                              signal_handler_options=SignalHandlerOptions.NO)
     if node is None:
         return code
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
+    stop_requested = stop_on_signals()
 
     def running() -> bool:
-        return not stop_requested and rclpy.ok()
+        return not stop_requested() and rclpy.ok()
 
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
@@ -379,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             run_realtime(node, executor, poller, running)
         if rclpy.ok():
-            node.cmd_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+            wait_for_acks([node.cmd_pub])
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     except Exception as exc:  # noqa: BLE001 - never die silently

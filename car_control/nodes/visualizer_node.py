@@ -30,7 +30,6 @@ valid ranges): ``rate``, ``wheelbase``, ``trailers``, ``path_spacing``, ``max_pa
 """
 from __future__ import annotations
 
-import signal
 import sys
 from collections import Counter
 from typing import Any
@@ -64,7 +63,7 @@ from car_common.ros import loops
 from car_common.ros.codecs import decode_joint_state, decode_odom, hitch_positions, state_from_fields
 from car_common.ros.params import declare
 from car_common.ros.qos import LATCHED, STREAM_QOS
-from car_common.ros.startup import create_node
+from car_common.ros.startup import create_node, stop_on_signals
 from car_common.trailer_geometry import trailer_headings_from_hitches
 from car_control.nodes import visualizer_messages as vm
 from car_control.nodes.reference_wire import msg_to_goal, msg_to_path_points, msg_to_trajectory
@@ -263,15 +262,13 @@ class VisualizerNode(Node):
 
 def main(argv: list[str] | None = None) -> int:
     # SIGINT and SIGTERM only ask to stop: what is queued is drawn, then the last state.
-    stop_requested: list[int] = []
     node, code = create_node("visualizer", VisualizerNode, argv, help_text,
                              signal_handler_options=SignalHandlerOptions.NO)
     if node is None:
         return code
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, frame: stop_requested.append(signum))
+    stop_requested = stop_on_signals()
     try:
-        loops.spin_batched(node, lambda: node.hot, lambda: bool(stop_requested), batch_period=BATCH_PERIOD,
+        loops.spin_batched(node, lambda: node.hot, stop_requested, batch_period=BATCH_PERIOD,
                            drain_quiet=0.1, drain_max=1.0)
         node.draw_last()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -58,7 +58,6 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -68,7 +67,7 @@ from car_common.contract import CLOCK, DIAGNOSTICS, DRIVE_CMD, INITIAL_POSE, JOI
 from car_common.frames import quaternion_to_yaw
 from car_common.parameters import help_lines
 from car_common.ros.codecs import WorldWire, ns_to_time
-from car_common.ros.loops import SubscriptionPoller, spin_lockstep
+from car_common.ros.loops import SubscriptionPoller, spin_lockstep, wait_for_acks
 from car_common.ros.params import ParameterUpdates, declare
 from car_common.ros.qos import STREAM_QOS
 from car_common.ros.startup import create_node, freeze_heap
@@ -273,10 +272,6 @@ class SimulatorNode(Node):
             self.get_logger().info(self.ticks.summary())
 
 
-#: How long a finished simulator waits for its subscribers to acknowledge the last states, wall s.
-ACK_TIMEOUT_S = 3.0
-
-
 def main(argv: list[str] | None = None) -> int:
     node, code = create_node("simulator", SimulatorNode, argv, help_text)
     if node is None:
@@ -301,9 +296,7 @@ def main(argv: list[str] | None = None) -> int:
             # after the last state: wait until the reliable subscribers (the recorder, behind the
             # loop) have acknowledged every state still in flight (DDS acknowledges at the writer's
             # next heartbeat: about 1-2 s here)
-            deadline = time.monotonic() + ACK_TIMEOUT_S
-            for publisher in (node.odom_pub, node.joint_pub, node.clock_pub):
-                publisher.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+            wait_for_acks([node.odom_pub, node.joint_pub, node.clock_pub])
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         _stopped(node)
     except Exception as exc:  # noqa: BLE001 - never die silently
