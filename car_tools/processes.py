@@ -105,15 +105,29 @@ class ProcessGroup:
             if code not in (None, 0):
                 raise RuntimeError(f"process {name} exited with code {code}" + self._log_hint(name))
 
-    def _log_hint(self, name: str) -> str:
+    def _log_hint(self, name: str, lines: int = 15) -> str:
         if self.log_dir is None:
             return ""
         path = self.log_dir / f"{name}.log"
         try:
-            tail = path.read_text(errors="replace").strip().splitlines()[-15:]
+            tail = path.read_text(errors="replace").strip().splitlines()[-lines:]
         except OSError:
             return ""
         return f" (log {path}):\n" + "\n".join(tail)
+
+    def log_tails(self, lines: int = 15) -> str:
+        """Each process's exit code (None: still running) and the last ``lines`` of its log, for a
+        failure report."""
+        parts = []
+        for name, proc, log in self.procs:
+            if log is not None and not log.closed:
+                log.flush()
+            parts.append(f"--- {name} (exit code {proc.poll()})" + self._log_hint(name, lines))
+        return "\n".join(parts)
+
+    def __contains__(self, name: str) -> bool:
+        """Whether a process of this name was started."""
+        return any(n == name for n, _, _ in self.procs)
 
     def stop(self, name: str, timeout: float = 5.0) -> int | None:
         for n, proc, log in self.procs:

@@ -250,10 +250,12 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
             wall = time.monotonic() - started
             recorder_running = _running(procs, "recorder")
             for name in ("simulator", "controller", "planner", "visualizer", "recorder"):
+                if name not in procs:   # the simulator, when the run failed before its start
+                    continue
                 code = procs.stop(name, timeout=10.0)
                 if name == "recorder" and code not in (0, None, -2) and failure is None:
                     failure = {"node": "recorder", **describe_exit(code), "at_stop": recorder_running}
-            if getattr(args, "live", False):
+            if "live" in procs:
                 procs.stop("live", timeout=5.0)  # the viewer's server goes with the run
     finally:
         executor.shutdown()
@@ -264,7 +266,8 @@ def run_ros(scenario: Scenario, out_dir: Path, args: argparse.Namespace | None =
         print(f"[car run] warning: placement not applied to {problem}", file=sys.stderr, flush=True)
     extra = {"mode": mode, "transport": "ros", "placement": describe_placement(placement),
              "placement_problems": placement_problems, "wall_time_s": round(wall, 3),
-             "real_time_factor": round(scenario.duration / wall, 3) if wall else None,
+             # sim s per wall s of a run that reached its end (an incomplete one ran less than its duration)
+             "real_time_factor": round(scenario.duration / wall, 3) if wall and failure is None else None,
              "complete": failure is None}
     if failure is not None:
         if failure["node"] is not None:
@@ -281,7 +284,7 @@ def _failure_text(failure: Mapping[str, Any]) -> str:
         return (f"another simulator joined the domain during the run ({failure['joined']}), so the bag would mix "
                 "two cars: stop it, or run on a free domain with --domain-id N")
     if failure["node"] is None:
-        return f"the run did not finish within {failure['timeout_s']:.0f} s of wall time (--timeout)"
+        return f"the run did not finish within {failure['timeout_s']:g} s of wall time (--timeout)"
     how = f"killed by {failure['signal']}" if failure.get("signal") else f"exit code {failure['exit_code']}"
     # A node that exits with an error code says why in its last line; a signal leaves no reason.
     said = f": {failure['last_log_line']}" if failure.get("last_log_line") and not failure.get("signal") else ""

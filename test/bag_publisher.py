@@ -4,7 +4,8 @@ At ``--rate`` Hz for ``--count`` ticks it publishes, per tick k (time t_k = k / 
 ``/clock`` (if --clock), ``odom``, ``joint_states`` and ``drive_cmd``, all stamped t_k, with
 values that are functions of k only (see ``make_messages``), plus ``--latched`` topics published
 once before the first tick with TRANSIENT_LOCAL durability. It waits until every topic has
-``--subscribers`` subscribers before the first tick, then writes a JSON summary to ``--out``.
+``--subscribers`` subscribers (or, with ``--wait TOPIC=N``, each named topic N) before the first
+tick, then writes a JSON summary to ``--out``.
 """
 from __future__ import annotations
 
@@ -66,6 +67,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--clock", action="store_true")
     parser.add_argument("--latched", action="store_true")
     parser.add_argument("--subscribers", type=int, default=1)
+    parser.add_argument("--wait", action="append", default=[], metavar="TOPIC=N",
+                        help="wait for N subscribers on TOPIC (odom, joint_states, drive_cmd, /clock) instead "
+                             "of --subscribers on every topic; repeatable")
     parser.add_argument("--depth", type=int, default=1000)
     parser.add_argument("--start-delay", type=float, default=0.0, help="s to wait before the first tick")
     parser.add_argument("--linger", type=float, default=1.0, help="s to stay alive at the end")
@@ -96,9 +100,12 @@ def main(argv: list[str] | None = None) -> int:
         latched_pubs["goal_pose"] = (node.create_publisher(PoseStamped, "goal_pose", latched), goal)
         for pub, msg in latched_pubs.values():
             pub.publish(msg)
+    wanted = {name: args.subscribers for name in pubs}
+    if args.wait:
+        wanted = {topic: int(n) for topic, n in (item.split("=", 1) for item in args.wait)}
     deadline = time.monotonic() + 30.0
-    while time.monotonic() < deadline and any(p.get_subscription_count() < args.subscribers
-                                              for p in pubs.values()):
+    while time.monotonic() < deadline and any(pubs[name].get_subscription_count() < n
+                                              for name, n in wanted.items()):
         rclpy.spin_once(node, timeout_sec=0.02)
     time.sleep(0.3 + args.start_delay)  # let the matched endpoints settle (reliable handshake)
     counts = {name: 0 for name in pubs}

@@ -40,13 +40,26 @@ def ros_env(ros_domain_id: int) -> dict[str, str]:
     return ros_environment(ros_domain_id)
 
 
+@pytest.hookimpl(wrapper=True, tryfirst=True)
+def pytest_runtest_makereport(item, call):
+    """Keep each phase's report on the test item, so a fixture can tell that its test failed."""
+    report = yield
+    setattr(item, f"report_{report.when}", report)
+    return report
+
+
 @pytest.fixture
-def processes(ros_env, tmp_path):
-    """A ProcessGroup whose processes are stopped when the test ends, pass or fail."""
+def processes(request, ros_env, tmp_path):
+    """A ProcessGroup whose processes are stopped when the test ends, pass or fail. When the test
+    failed, the exit codes and the tails of the nodes' logs are printed (pytest shows them under
+    "Captured stdout teardown"): a failure on a loaded CI machine can then be read afterwards."""
     group = ProcessGroup(ros_env, log_dir=tmp_path / "logs")
     try:
         yield group
     finally:
+        call = getattr(request.node, "report_call", None)
+        if call is not None and call.failed:
+            print("\nthe nodes when the test failed:\n" + group.log_tails(25))
         group.stop_all()
 
 

@@ -31,7 +31,10 @@ def test_golden_bag_controller_regression(processes, tmp_path):
     start_recorder(processes, bag, "use_sim_time:=true", name="recorder")
     if importlib.util.find_spec("car_control.nodes.planner_node") is not None:
         processes.start_node("planner", ["-p", "use_sim_time:=true"])
-    processes.start_node("controller", ["-p", "use_sim_time:=true"])
+    # reference_timeout (wall s): each controller holds its first state until the latched reference is in,
+    # however late a loaded machine delivers it (with the default 1 s it could answer zero commands first).
+    controller_params = ["-p", "use_sim_time:=true", "-p", "reference_timeout:=20.0"]
+    processes.start_node("controller", controller_params)
     sim = processes.start_node("simulator", ["-p", "mode:=lockstep", "-p", "duration:=1.0",
                                              "-p", "control_period:=0.01", "-p", "wait_for_subscribers:=2"])
     assert sim.wait(90) == 0
@@ -49,7 +52,7 @@ def test_golden_bag_controller_regression(processes, tmp_path):
         msg = deserialize_message(m.data, JointState)
         recorded_cmds[key(msg)] = list(msg.velocity) + list(msg.position)
 
-    processes.start_node("controller", ["-p", "use_sim_time:=true"], name="fresh_controller")
+    processes.start_node("controller", controller_params, name="fresh_controller")
     rclpy.init()
     node = rclpy.create_node("golden_replay")
     try:
@@ -60,18 +63,20 @@ def test_golden_bag_controller_regression(processes, tmp_path):
                 pubs[topic] = node.create_publisher(schemas.message_class(info.type), topic,
                                                     qos_yaml.playback_qos(info.offered_qos_profiles))
         answers = {}
-        node.create_subscription(JointState, "/drive_cmd",
-                                 lambda m: answers.__setitem__(key(m), list(m.velocity) + list(m.position)),
-                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                                            durability=DurabilityPolicy.VOLATILE))
-        assert wait_until(lambda: pubs["/odom"].get_subscription_count() > 0, 30)
+        answer_sub = node.create_subscription(
+            JointState, "/drive_cmd", lambda m: answers.__setitem__(key(m), list(m.velocity) + list(m.position)),
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE))
+        # The replayed state topics matched by the fresh controller, and its drive_cmd matched by us.
+        streams = ("/odom", "/joint_states", "/clock")
+        assert wait_until(lambda: all(pubs[t].get_subscription_count() > 0 for t in streams)
+                          and answer_sub.get_publisher_count() > 0, 60), "the fresh controller was not found"
         for m in reader.iter_messages(bag):
             if m.topic in pubs and m.topic not in ("/odom", "/joint_states", "/clock"):
                 pubs[m.topic].publish(m.data)  # latched references first
-        time.sleep(0.5)
         # One group per state time t_k: its /clock, odom and joint_states (first copy of each; the
         # lockstep simulator re-publishes while it waits), published in recorded order, then
-        # wait for the fresh controller's answer stamped t_k.
+        # wait for the fresh controller's answer stamped t_k, re-published every 0.5 s as the
+        # simulator does (a stamp answered once is answered again from the controller's cache).
         groups: dict[int, dict[str, bytes]] = {}
         for m in reader.iter_messages(bag, ["/clock", "/odom", "/joint_states"]):
             msg = deserialize_message(m.data, schemas.message_class(m.type))
@@ -82,9 +87,14 @@ def test_golden_bag_controller_regression(processes, tmp_path):
             for topic, data in groups[stamp].items():
                 pubs[topic].publish(data)
             if stamp in recorded_cmds:
-                deadline = time.monotonic() + 5.0
+                deadline = time.monotonic() + 30.0
+                again = time.monotonic() + 0.5
                 while stamp not in answers and time.monotonic() < deadline:
                     rclpy.spin_once(node, timeout_sec=0.005)
+                    if time.monotonic() >= again:
+                        for topic, data in groups[stamp].items():
+                            pubs[topic].publish(data)
+                        again = time.monotonic() + 0.5
                 assert answers.get(stamp) == recorded_cmds[stamp], f"command for t={stamp} ns"
                 compared += 1
         assert compared > 10

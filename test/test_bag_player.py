@@ -96,7 +96,7 @@ def test_cli_play_with_clock_and_rate(bag, ros_node, processes):
     # --delay: time for discovery before the first message (a loaded machine needs seconds);
     # the pacing itself (rate 2) is the benchmarks' business, not a timed assertion here.
     assert proc.wait(60) == 0
-    time.sleep(0.3)
+    wait_until(lambda: len(listener.odom) >= N and len(listener.clock) >= N + 1, 10.0)  # the last ones in flight
     assert [x for _, x in listener.odom] == [float(k) for k in range(N)]
     span = listener.odom[-1][0] - listener.odom[0][0]
     # Paced, not dumped: 2 s of log time at rate 2 cannot take less than ~1 s. No upper bound: how

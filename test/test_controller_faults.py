@@ -117,9 +117,14 @@ def wait_finished(loop, processes, scenario) -> None:
     assert f"finished at t={scenario.duration:.6f} s" in log, log[-500:]
 
 
-def start_loop(processes, scenario, controller: bool = True):
+def start_loop(processes, scenario, client, controller: bool = True, simulator_extra: tuple[str, ...] = ()):
+    """Planner, simulator and (by default) controller. The simulator starts its clock only once this
+    test's client listens to /clock: a client that found the simulator late (a loaded machine) would
+    otherwise miss a short run entirely (a CI run failed so, "the loop never started")."""
     processes.start_node("planner", planner_args(scenario))
-    processes.start_node("simulator", simulator_args(scenario, 0, "lockstep") + ["-p", "republish_period:=0.1"])
+    processes.start_node("simulator", simulator_args(scenario, 0, "lockstep")
+                         + ["-p", "republish_period:=0.1", "-p", f"wait_for_nodes:=[{client.node.get_name()}]",
+                            *simulator_extra])
     if controller:
         processes.start_node("controller", controller_args(scenario, "lockstep"), name="controller_a")
 
@@ -128,7 +133,7 @@ def test_restarted_controller_takes_over_within_the_bounds(processes, ros_client
     """Finding 7: a restarted controller sent catch-up commands (v2 up to 924 rad/s)."""
     scenario = load_scenario("default", ["duration=5.0"])
     loop = Loop(ros_client, odom=False)   # a light client: it must not lag far behind the loop
-    start_loop(processes, scenario)
+    start_loop(processes, scenario, ros_client)
     assert loop.spin_until(lambda: loop.clock_ns >= 300_000_000), "the loop never started"
     a = next(p for n, p, _ in processes.procs if n == "controller_a")
     a.kill()                                 # a crash: no clean shutdown
@@ -158,7 +163,7 @@ def test_late_controller_tracks_the_reference_at_the_current_sim_time(processes,
     saturated at the bounds (the chapter's law asks v1 = 69 m/s there; before: sent as is)."""
     scenario = load_scenario("fig05_approxlin_sinusoid", ["duration=2.3"])
     loop = Loop(ros_client, commands=False)
-    start_loop(processes, scenario, controller=False)
+    start_loop(processes, scenario, ros_client, controller=False)
     drive = ros_client.node.create_publisher(JointState, "drive_cmd", STREAM_QOS)
     period_ns = scenario.control_period_ns
     steps = 2000                              # someone else holds the car for 2 s: standing still
@@ -199,13 +204,14 @@ def test_late_controller_tracks_the_reference_at_the_current_sim_time(processes,
 
 
 def test_initialpose_teleports_the_car_and_resets_the_strategy(processes, ros_client):
-    scenario = load_scenario("default", ["duration=6.0"])   # long enough to outlast a lagging client
+    scenario = load_scenario("default")
     loop = Loop(ros_client)
-    start_loop(processes, scenario)
+    # duration 0 (the later -p wins): the run lasts until the test ends, however far behind the loop
+    # this client is (a finished simulator lingers a few seconds for acknowledgements, and an
+    # initialpose sent then would never be handled).
+    start_loop(processes, scenario, ros_client, simulator_extra=("-p", "duration:=0.0"))
     pose_pub = ros_client.node.create_publisher(PoseWithCovarianceStamped, "initialpose", 10)
     assert loop.spin_until(lambda: loop.clock_ns >= 500_000_000 and pose_pub.get_subscription_count() >= 2)
-    sim = next(p for n, p, _ in processes.procs if n == "simulator")
-    assert sim.poll() is None, "the run ended before the initialpose was sent"
     far = PoseWithCovarianceStamped()
     far.pose.pose.position.x, far.pose.pose.orientation.w = 1e300, 1.0
     pose_pub.publish(far)                    # refused by both
@@ -222,5 +228,5 @@ def test_initialpose_teleports_the_car_and_resets_the_strategy(processes, ros_cl
 
     assert loop.spin_until(teleported), "the car never appeared at the initialpose"
     assert all(abs(p[0]) < 10 for p in loop.poses.values())
-    wait_finished(loop, processes, scenario)      # the run went on after the reset
+    assert loop.spin_until(lambda: loop.clock_ns >= sent_at + 1_000_000_000), "the run stopped after the reset"
     assert within_bounds(loop.commands)

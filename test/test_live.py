@@ -218,7 +218,10 @@ def odom_of(cdr: bytes):
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", ["realtime", "lockstep"])
 def test_a_client_connected_during_the_run_gets_odom(mode, tmp_path, ros_env):
-    done, seen, marker = live_run(tmp_path, ros_env, mode, "--set", "duration=3")
+    # Lockstep runs faster than real time: 10 s of sim time leave the bridge time to find the client's
+    # subscription to /odom (it waits for the bridge, not for the client, before t = 0).
+    duration = 3.0 if mode == "realtime" else 10.0
+    done, seen, marker = live_run(tmp_path, ros_env, mode, "--set", f"duration={duration}")
     assert done.returncode == 0, done.stdout
     odom = seen["channels"]["/odom"]
     assert (odom["encoding"], odom["schemaName"], odom["schemaEncoding"]) == ("cdr", "nav_msgs/msg/Odometry", "ros2msg")
@@ -227,8 +230,8 @@ def test_a_client_connected_during_the_run_gets_odom(mode, tmp_path, ros_env):
     assert len(messages) >= 100, {t: len(m) for t, m in seen["messages"].items()}
     decoded = [odom_of(cdr) for _, cdr in messages]
     assert all(m.header.frame_id == "odom" and math.isfinite(m.pose.pose.position.x) for m in decoded)
-    # Log times are sim time, and the sim time is broadcast: within the run's 3 s, not wall-clock time.
-    assert all(0 <= t <= 3.5e9 for t, _ in messages)
+    # Log times are sim time, and the sim time is broadcast: within the run's duration, not wall-clock time.
+    assert all(0 <= t <= (duration + 0.5) * 1e9 for t, _ in messages)
     assert seen["times"] and max(seen["times"]) > 0.5e9
     # The latched reference reaches a client that connected after it was published.
     assert seen["messages"].get("/reference_trajectory")
@@ -254,7 +257,8 @@ def test_a_client_connected_during_the_run_gets_odom(mode, tmp_path, ros_env):
 @pytest.mark.slow
 def test_a_failed_run_stops_the_server_too(tmp_path, ros_env):
     # A timeout ends the run as a failure (run.complete false, exit code 1) while the client watches.
-    done, seen, marker = live_run(tmp_path, ros_env, "realtime", "--set", "duration=30", "--timeout", "4")
+    # 15 s: the client connects and the simulator starts (after five nodes have booted) well before it.
+    done, seen, marker = live_run(tmp_path, ros_env, "realtime", "--set", "duration=60", "--timeout", "15")
     assert done.returncode == 1, done.stdout
     assert "did not finish" in done.stdout
     assert seen["channels"]  # the client was connected during the run

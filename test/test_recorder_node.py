@@ -52,8 +52,10 @@ def test_round_trip_1khz_sim_time_zero_loss(processes, tmp_path):
     bag = tmp_path / "run"
     start_recorder(processes, bag, "use_sim_time:=true")
     rate, count = 1000.0, 3000
+    # /clock: the recorder's sim-time clock subscribes before its recording subscription does; wait for both.
     summary = run_publisher(processes, tmp_path, "--rate", str(rate), "--count", str(count),
-                            "--clock", "--latched")
+                            "--clock", "--latched", "--wait", "odom=1", "--wait", "joint_states=1",
+                            "--wait", "drive_cmd=1", "--wait", "/clock=2")
     assert processes.stop("recorder") == 0, "recorder must exit cleanly on SIGINT"
     assert (bag / "metadata.yaml").is_file() and (bag / "run_0.mcap").is_file()
     messages = by_topic(bag)
@@ -104,9 +106,9 @@ def test_topic_selection(processes, tmp_path):
     start_recorder(processes, only, "topics:=[odom, /goal_pose]", name="rec_list")
     start_recorder(processes, regex, "regex:=/(joint_states|drive_cmd|reference_path)",
                    "exclude:=/drive.*", name="rec_regex")
-    # drive_cmd is selected by neither recorder: do not wait for subscribers, wait for discovery
+    # drive_cmd is selected by neither recorder: wait for the two streams that are selected, each by one
     run_publisher(processes, tmp_path, "--rate", "100", "--count", "50", "--latched",
-                  "--subscribers", "0", "--start-delay", "2.0")
+                  "--wait", "odom=1", "--wait", "joint_states=1")
     processes.stop("rec_list")
     processes.stop("rec_regex")
     assert set(reader.topics(only)) == {"/odom", "/goal_pose"}

@@ -7,6 +7,7 @@ and a big trajectory from a foreign planner (no spec) is still taken in and inte
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 from nav_msgs.msg import Odometry
@@ -37,7 +38,7 @@ class Loop:
         self.odom_pub = node.create_publisher(Odometry, "odom", STATE_QOS)
         self.js_pub = node.create_publisher(JointState, "joint_states", STATE_QOS)
         self.commands: dict[int, tuple[float, float]] = {}
-        node.create_subscription(JointState, "drive_cmd", self._on_cmd, STATE_QOS)
+        self.cmd_sub = node.create_subscription(JointState, "drive_cmd", self._on_cmd, STATE_QOS)
 
     def _on_cmd(self, msg: JointState) -> None:
         parsed, _ = parse_drive_cmd(msg)
@@ -47,11 +48,17 @@ class Loop:
     def answer(self, stamp_ns: int, state: tuple[float, float, float, float]) -> tuple[float, float]:
         m = Measurement(*state, 0.0, 0.0, 0.0, 0.0)
         assert self.client.spin_until(lambda: self.odom_pub.get_subscription_count() >= 1
-                                      and self.js_pub.get_subscription_count() >= 1, START_TIMEOUT)
-        self.odom_pub.publish(make_odom(stamp_ns, m))
-        self.js_pub.publish(make_joint_states(stamp_ns, m, 1.0))
-        assert self.client.spin_until(lambda: stamp_ns in self.commands, START_TIMEOUT), \
-            f"no command answering the state at {stamp_ns} ns"
+                                      and self.js_pub.get_subscription_count() >= 1
+                                      and self.cmd_sub.get_publisher_count() >= 1, START_TIMEOUT)
+        # Re-sent every second while unanswered, as the lockstep simulator does (the controller
+        # answers a stamp once and a repeat from its cache): an answer sent before the controller's
+        # writer had matched this client is not lost for good.
+        deadline = time.monotonic() + START_TIMEOUT
+        while stamp_ns not in self.commands and time.monotonic() < deadline:
+            self.odom_pub.publish(make_odom(stamp_ns, m))
+            self.js_pub.publish(make_joint_states(stamp_ns, m, 1.0))
+            self.client.spin_until(lambda: stamp_ns in self.commands, 1.0)
+        assert stamp_ns in self.commands, f"no command answering the state at {stamp_ns} ns"
         return self.commands[stamp_ns]
 
 

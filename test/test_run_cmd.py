@@ -86,15 +86,15 @@ def _bag_bytes(folder: Path) -> int:
 
 
 def _run_and_kill(node_module: str, tmp_path, ros_env, fault=None) -> tuple[int, str, Path]:
-    """Start ``car run fig34_nonsmooth_tv_I`` (60 s of sim time), SIGKILL one node once the bag
-    has been growing for a few seconds (or call ``fault()`` instead); returns (exit code, output,
-    run folder)."""
+    """Start ``car run fig34_nonsmooth_tv_I`` (600 s of sim time: the fault, not the run's end, must end
+    it, also when the fault takes a loaded machine long to set up), SIGKILL one node once the bag has
+    been growing for a few seconds (or call ``fault()`` instead); returns (exit code, output, run folder)."""
     marker = uuid.uuid4().hex
     env = dict(ros_env, CAR_TEST_MARKER=marker)
     out_dir = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "car_tools.cli", "run", "fig34_nonsmooth_tv_I", "--out",
-                             str(out_dir), "--quiet", "--no-figures", "--domain-check", "0"], env=env,
-                            stdout=subprocess.PIPE,
+                             str(out_dir), "--quiet", "--no-figures", "--domain-check", "0", "--set", "duration=600"],
+                            env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     try:
         # Until the loop has been stepping for a while: some chunks of states are in the bag.
@@ -176,3 +176,22 @@ def test_a_simulator_joining_during_a_run_ends_it_marked_incomplete(tmp_path, ro
     assert "another simulator joined the domain during the run" in out, out
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["run"]["complete"] is False and "/simulator" in metrics["run"]["died"]["joined"]
+
+
+@pytest.mark.slow
+def test_a_timeout_before_the_simulator_started_ends_the_run_marked_incomplete(tmp_path, ros_env):
+    """Realtime starts the simulator only once the controller holds its reference; a --timeout that
+    passes first (0.1 s: the nodes take longer than that to start) ended ``car run`` with a
+    KeyError traceback (it stopped a simulator that was never started)."""
+    import json
+
+    out_dir = tmp_path / "run"
+    done = subprocess.run([sys.executable, "-m", "car_tools.cli", "run", "default", "--mode", "realtime", "--out",
+                           str(out_dir), "--quiet", "--no-figures", "--domain-check", "0", "--timeout", "0.1"],
+                          env=ros_env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and "Traceback" not in done.stdout + done.stderr, done.stdout + done.stderr
+    assert "did not finish within 0.1 s of wall time (--timeout)" in done.stderr, done.stderr
+    run = json.loads((out_dir / "metrics.json").read_text())["run"]
+    assert run["complete"] is False and run["died"] == {"node": None, "timeout_s": 0.1}
+    assert run["real_time_factor"] is None   # it never ran
+    assert not (out_dir / "logs" / "simulator.log").exists()

@@ -69,14 +69,15 @@ def _lockstep_run(processes, ros_client, name, steps=60, period=0.01):
                                        "-p", "initial_state:=[0.0, 0.0, 0.1, 0.0]",
                                        "-p", f"duration:={steps * period}"], name=name)
     pub = ros_client.node.create_publisher(JointState, "drive_cmd", RELIABLE)
-    answered: set[int] = set()
+    answered: dict[int, object] = {}   # stamp -> the command sent for it
 
     def answer(stamp, pose):
-        if stamp in answered:
-            return
-        answered.add(stamp)
-        x, y, th = pose
-        pub.publish(make_drive_cmd(stamp, 1.0 + 0.5 * math.sin(x), -0.8 * th + 0.3 * math.cos(stamp * 1e-9)))
+        # A re-published state (the simulator's answer never arrived, e.g. sent before our writer
+        # matched) gets the same command again, as the controller answers from its cache.
+        if stamp not in answered:
+            x, y, th = pose
+            answered[stamp] = make_drive_cmd(stamp, 1.0 + 0.5 * math.sin(x), -0.8 * th + 0.3 * math.cos(stamp * 1e-9))
+        pub.publish(answered[stamp])
 
     log = OdomLog(ros_client, answer)
     ok = ros_client.spin_until(lambda: len(answered) > steps, 60.0)
@@ -117,7 +118,8 @@ def test_watchdog_stops_the_car_when_commands_stop(processes, ros_client):
         ros_client.spin_for(0.02)
     assert ros_client.spin_until(lambda: any(p[0] > 0.05 for p in log.poses.values()), 10.0)
     # No more commands: after cmd_timeout of sim time the car stands still.
-    assert ros_client.spin_until(lambda: diag.last.get("watchdog_trips") == "1", 10.0)
+    # >= 1: a stall of this test process between its five commands may trip the watchdog early too.
+    assert ros_client.spin_until(lambda: int(diag.last.get("watchdog_trips", "0")) >= 1, 10.0)
     ros_client.spin_for(0.3)
     last = log.order[-1]
     x_then = log.poses[last][0]
