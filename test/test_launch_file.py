@@ -63,6 +63,9 @@ class _RecordingGroup:
         self.procs.append((name or node, proc, None))
         return proc
 
+    def __contains__(self, name: str) -> bool:
+        return any(n == name for n, _, _ in self.procs)
+
     def stop(self, name: str, timeout: float = 5.0) -> int:
         return 0
 
