@@ -56,9 +56,10 @@ def test_golden_bag_controller_regression(processes, tmp_path):
     rclpy.init()
     node = rclpy.create_node("golden_replay")
     try:
+        streams = ("/odom", "/joint_states", "/clock")
         pubs = {}
         for topic, info in reader.topics(bag).items():
-            if topic in ("/odom", "/joint_states", "/clock") or info.offered_qos_profiles and \
+            if topic in streams or info.offered_qos_profiles and \
                     info.offered_qos_profiles[0]["durability"] == "transient_local":
                 pubs[topic] = node.create_publisher(schemas.message_class(info.type), topic,
                                                     qos_yaml.playback_qos(info.offered_qos_profiles))
@@ -67,18 +68,17 @@ def test_golden_bag_controller_regression(processes, tmp_path):
             JointState, "/drive_cmd", lambda m: answers.__setitem__(key(m), list(m.velocity) + list(m.position)),
             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE))
         # The replayed state topics matched by the fresh controller, and its drive_cmd matched by us.
-        streams = ("/odom", "/joint_states", "/clock")
         assert wait_until(lambda: all(pubs[t].get_subscription_count() > 0 for t in streams)
                           and answer_sub.get_publisher_count() > 0, 60), "the fresh controller was not found"
         for m in reader.iter_messages(bag):
-            if m.topic in pubs and m.topic not in ("/odom", "/joint_states", "/clock"):
+            if m.topic in pubs and m.topic not in streams:
                 pubs[m.topic].publish(m.data)  # latched references first
         # One group per state time t_k: its /clock, odom and joint_states (first copy of each; the
         # lockstep simulator re-publishes while it waits), published in recorded order, then
         # wait for the fresh controller's answer stamped t_k, re-published every 0.5 s as the
         # simulator does (a stamp answered once is answered again from the controller's cache).
         groups: dict[int, dict[str, bytes]] = {}
-        for m in reader.iter_messages(bag, ["/clock", "/odom", "/joint_states"]):
+        for m in reader.iter_messages(bag, list(streams)):
             msg = deserialize_message(m.data, schemas.message_class(m.type))
             stamp = (msg.clock.sec * 1_000_000_000 + msg.clock.nanosec) if m.topic == "/clock" else key(msg)
             groups.setdefault(stamp, {}).setdefault(m.topic, m.data)

@@ -31,6 +31,7 @@ from car_tools.launch_params import (
     params_yaml,
     parse_ros_args,
 )
+from car_tools.processes import ProcessGroup
 from launch_standins import LaunchResult, resolve_launch
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -49,22 +50,16 @@ class _Started:
         return 0
 
 
-class _RecordingGroup:
+class _RecordingGroup(ProcessGroup):
     """car run's ProcessGroup, recording what it would start instead of starting it."""
 
     started: list[tuple[str, list[str]]] = []
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.procs: list[tuple[str, Any, None]] = []
 
     def start_node(self, node: str, ros_args: Any = (), name: str | None = None) -> _Started:
         _RecordingGroup.started.append((node, list(ros_args)))
         proc = _Started()
         self.procs.append((name or node, proc, None))
         return proc
-
-    def __contains__(self, name: str) -> bool:
-        return any(n == name for n, _, _ in self.procs)
 
     def stop(self, name: str, timeout: float = 5.0) -> int:
         return 0
@@ -74,12 +69,6 @@ class _RecordingGroup:
 
     def placement_problems(self) -> list[str]:
         return []
-
-    def __enter__(self) -> "_RecordingGroup":
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        return None
 
 
 def capture_car_run(scenario: str, out_dir: Path) -> dict[str, tuple[dict[str, Any], list[tuple[str, str]]]]:

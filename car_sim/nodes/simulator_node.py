@@ -295,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
         if node.finished:
             # after the last state: wait until the reliable subscribers (the recorder, behind the
             # loop) have acknowledged every state still in flight (DDS acknowledges at the writer's
-            # next heartbeat: about 1-2 s here)
+            # next heartbeat: 1.6-2.4 s measured here, at most ACK_TIMEOUT_S)
             wait_for_acks([node.odom_pub, node.joint_pub, node.clock_pub])
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         _stopped(node)
